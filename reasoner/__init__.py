@@ -1,0 +1,1 @@
+"""Symbolic core: the action ontology, scenes as OWL individuals, and the affordance reasoner."""

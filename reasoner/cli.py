@@ -1,0 +1,210 @@
+"""The ``afford`` command line: analyze, sparql, export, table2 and check, plus the subcommands other packages
+register under the entry-point group ``afford.commands`` (each a function ``register(subparsers)``)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from .errors import AffordanceError, QueryError
+
+EXIT_BAD_INPUT = 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit code (2 for bad input, with a one-line message on stderr)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except AffordanceError as error:
+        print(f"afford: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand, the registered plugins' included."""
+    parser = argparse.ArgumentParser(prog="afford", description="Context-dependent action affordances of a "
+                                     "tabletop scene from an ontology of manipulation actions.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    analyze = sub.add_parser("analyze", help="verdicts of every action for a main object of a scene")
+    analyze.add_argument("scene", help="scene file (.json or .ttl)")
+    analyze.add_argument("--main", required=True, help="id of the main object")
+    analyze.add_argument("--primary", help="id of the primary object (for actions that take it from the selection)")
+    analyze.add_argument("--secondary", help="id of the secondary object (likewise)")
+    _ontology_option(analyze)
+    analyze.add_argument("--json", action="store_true", help="print the result as JSON")
+    analyze.set_defaults(run=run_analyze)
+
+    sparql = sub.add_parser("sparql", help="run a SPARQL query over ontology, scene and inferred affordances")
+    sparql.add_argument("scene", help="scene file (.json or .ttl)")
+    sparql.add_argument("query", help="SPARQL 1.1 query file (.rq)")
+    _ontology_option(sparql)
+    sparql.add_argument("--format", choices=("table", "csv"), default="table", help="output format (default table)")
+    sparql.set_defaults(run=run_sparql)
+
+    export = sub.add_parser("export", help="write ontology, scene and inferred affordances as one RDF document")
+    export.add_argument("scene", help="scene file (.json or .ttl)")
+    _ontology_option(export)
+    export.add_argument("--format", choices=("turtle", "xml"), required=True, help="RDF serialisation")
+    export.add_argument("--output", "-o", help="file to write (default: standard output)")
+    export.set_defaults(run=run_export)
+
+    table2 = sub.add_parser("table2", help="the paper's Table 2 reproduced from the shipped scenes")
+    _ontology_option(table2)
+    table2.set_defaults(run=run_table2)
+
+    check = sub.add_parser("check", help="check the ontology's consistency with HermiT (needs Java)")
+    _ontology_option(check)
+    check.set_defaults(run=run_check)
+
+    for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name):
+        entry_point.load()(sub)
+    return parser
+
+
+def _ontology_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--ontology", help="ontology file in RDF/XML (default: the shipped ontology)")
+
+
+def run_analyze(args) -> int:
+    """afford analyze: the verdicts as a table, or as JSON with --json."""
+    from .analysis import analyse
+    from .knowledge import load_knowledge_base
+    from .scene import read_scene
+
+    scene = read_scene(args.scene)
+    kb = load_knowledge_base(args.ontology)
+    result = analyse(kb, scene, args.main, args.primary, args.secondary)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+        return 0
+    from .rules import describe_subgraph
+
+    print(f"scene: {result.scene}    main: {result.main}    support: {result.support or '(none)'}")
+    print(f"topology: {list(result.topology)}")
+    for subgraph in result.subgraphs:
+        print(f"  {describe_subgraph(result.main, result.support, subgraph)}")
+    rows = []
+    for entry in result.actions:
+        bindings = ", ".join(f"{role}={obj}" for role, obj in entry.bindings.items() if role not in ("hand", "main"))
+        detail = "; ".join(entry.reasons) if entry.reasons else " -> ".join(p.text for p in entry.primitives)
+        rows.append((entry.action, entry.verdict, bindings, detail))
+    print()
+    print(format_table(("action", "verdict", "bindings", "reason / primitives"), rows))
+    return 0
+
+
+def run_sparql(args) -> int:
+    """afford sparql: the rows of a query over ontology, scene and affordances, as a table or CSV."""
+    from .affordance_graph import full_graph
+    from .knowledge import load_knowledge_base
+    from .queries import run_text
+    from .scene import read_scene
+
+    path = Path(args.query)
+    if not path.is_file():
+        raise QueryError(f"{path}: no such query file")
+    scene = read_scene(args.scene)
+    graph = full_graph(load_knowledge_base(args.ontology), scene)
+    result = run_text(path.read_text(encoding="utf-8"), graph, str(path))
+    if result.type == "ASK":
+        print("true" if result.askAnswer else "false")
+        return 0
+    if result.type != "SELECT":
+        print(result.serialize(format="turtle").decode("utf-8"), end="")
+        return 0
+    header = [str(v) for v in result.vars]
+    rows = [tuple("" if value is None else _short(value, graph) for value in row) for row in result]
+    if args.format == "csv":
+        writer = csv.writer(sys.stdout, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+    else:
+        print(format_table(header, rows))
+    return 0
+
+
+def _short(value, graph) -> str:
+    """A term as text: IRIs as prefixed names where a prefix is bound, literals as their lexical form."""
+    from rdflib import URIRef
+
+    if isinstance(value, URIRef):
+        try:
+            return graph.namespace_manager.normalizeUri(value)
+        except ValueError:
+            return str(value)
+    return str(value)
+
+
+def run_export(args) -> int:
+    """afford export: ontology, scene and affordances as one Turtle or RDF/XML document."""
+    from .affordance_graph import full_graph
+    from .knowledge import load_knowledge_base
+    from .scene import read_scene
+
+    scene = read_scene(args.scene)
+    graph = full_graph(load_knowledge_base(args.ontology), scene)
+    text = graph.serialize(format=args.format)
+    if args.output:
+        Path(args.output).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def run_table2(args) -> int:
+    """afford table2: the reproduced Table 2 beside the paper's, and the number of agreeing cells."""
+    from .knowledge import load_knowledge_base
+    from .table2 import paper_table, reproduce_table2
+
+    cells = reproduce_table2(load_knowledge_base(args.ontology))
+    columns, rows = paper_table()
+    by_key = {(cell.action, cell.column): cell for cell in cells}
+    header = ["row", "action"] + [column.name for column in columns]
+    table_rows = []
+    for row in rows:
+        marks = []
+        for column in columns:
+            cell = by_key[(row["action"], column.name)]
+            marks.append(f"{cell.paper} {cell.reproduced}" + ("" if cell.agrees else "  <-- differs"))
+        table_rows.append([row["row"], row["action"], *marks])
+    print("Each cell: the paper's symbol, then the reproduced one (y permitted, - denied, n needs knowledge).")
+    for column in columns:
+        print(f"  {column.name}: {column.scene}, main {column.main}, primary {column.primary}, "
+              f"secondary {column.secondary}")
+    print()
+    print(format_table(header, table_rows))
+    agreeing = sum(cell.agrees for cell in cells)
+    print(f"\n{agreeing} of {len(cells)} cells agree with the paper's Table 2.")
+    return 0 if agreeing == len(cells) else 1
+
+
+def run_check(args) -> int:
+    """afford check: load the ontology with owlready2 and let HermiT (Java) check its consistency."""
+    from .consistency import check_consistency
+
+    report = check_consistency(args.ontology)
+    print(report)
+    return 0 if report.consistent else 1
+
+
+def format_table(header, rows) -> str:
+    """Rows of strings as an aligned plain-text table with a header line."""
+    rows = [[str(cell) for cell in row] for row in rows]
+    widths = [max([len(str(h))] + [len(row[i]) for row in rows]) for i, h in enumerate(header)]
+    lines = ["  ".join(str(h).ljust(w) for h, w in zip(header, widths)).rstrip(),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""The explicit consistency check of the ontology: owlready2 loads it and HermiT (Java) reasons over it.
+Never on the analysis path: only ``afford check`` and the tests import this module."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import OntologyError
+from .knowledge import DEFAULT_ONTOLOGY
+
+
+@dataclass(frozen=True)
+class ConsistencyReport:
+    """HermiT's verdict on an ontology: consistent or not, the unsatisfiable classes, how many classes it read."""
+
+    source: str
+    consistent: bool
+    unsatisfiable: tuple[str, ...]
+    classes: int
+
+    def __str__(self) -> str:
+        if not self.consistent:
+            return f"{self.source}: INCONSISTENT (HermiT)"
+        if self.unsatisfiable:
+            return f"{self.source}: consistent, but unsatisfiable classes: {', '.join(self.unsatisfiable)}"
+        return f"{self.source}: consistent (HermiT), {self.classes} classes, none unsatisfiable"
+
+
+def check_consistency(path: str | Path | None = None) -> ConsistencyReport:
+    """Load an ontology into its own owlready2 World and run HermiT on it; raise OntologyError if it cannot load."""
+    import owlready2  # imported here: only this check needs owlready2 and Java
+
+    path = Path(path) if path is not None else DEFAULT_ONTOLOGY
+    if not path.is_file():
+        raise OntologyError(f"{path}: no such ontology file")
+    world = owlready2.World()
+    try:
+        ontology = world.get_ontology(path.resolve().as_uri()).load()
+    except Exception as error:  # owlready2 raises many parser-specific types
+        raise OntologyError(f"{path}: owlready2 cannot load it ({str(error).splitlines()[0]})") from None
+    try:
+        with ontology:
+            owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
+    except owlready2.OwlReadyInconsistentOntologyError:
+        return ConsistencyReport(str(path), False, (), len(list(ontology.classes())))
+    except FileNotFoundError:
+        raise OntologyError("HermiT needs Java, and no 'java' is on the PATH") from None
+    unsatisfiable = tuple(sorted(str(c.name) for c in world.inconsistent_classes() if c is not owlready2.Nothing))
+    return ConsistencyReport(str(path), True, unsatisfiable, len(list(ontology.classes())))

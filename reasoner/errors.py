@@ -1,0 +1,25 @@
+"""The exceptions the project raises for bad input; each carries a one-line message that names the problem."""
+
+
+class AffordanceError(ValueError):
+    """Base class of every bad-input error: the CLI prints its message on one line and exits with code 2."""
+
+
+class SceneError(AffordanceError):
+    """A scene file that does not parse or breaks the scene format (unknown field, unknown object, support cycle...)."""
+
+
+class OntologyError(AffordanceError):
+    """An ontology file that is not OWL, or whose action definitions are incomplete or contradictory."""
+
+
+class SelectionError(AffordanceError):
+    """A main, primary or secondary object that is not in the scene, or a selection that makes no sense."""
+
+
+class QueryError(AffordanceError):
+    """A SPARQL query file that does not parse or cannot be run."""
+
+
+class CloudError(AffordanceError):
+    """A point cloud that cannot be used: empty, not finite, too few points, or a name not in the file."""

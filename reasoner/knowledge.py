@@ -1,0 +1,270 @@
+"""The knowledge base: the action ontology parsed into one RDF graph and read, by the queries of ``queries/``,
+into :class:`~reasoner.model.ActionDefinition` values. Nothing about actions is written in this code."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections import defaultdict
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from xml.sax import SAXParseException
+
+from rdflib import Graph
+from rdflib.namespace import OWL, RDF
+
+from . import queries
+from .errors import OntologyError
+from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform
+from .vocabulary import local_name
+
+DEFAULT_ONTOLOGY = queries.PROJECT_ROOT / "ontology" / "manipulation.owl"
+
+# The binding rules the reasoner implements (reasoner/binding.py); the ontology says which role uses which.
+BINDING_KINDS = {"the_hand", "selected", "enumerated", "support_of", "resting_on", "created_by_action"}
+RELATIVE_KINDS = {"support_of", "resting_on"}
+TOPOLOGY_NUMBERS = {1, 2, 3}
+SYMBOLS = {"T", "N", "A"}
+
+
+@dataclass(frozen=True)
+class KnowledgeBase:
+    """Every action an ontology file defines (sorted by id), where it came from, and its RDF graph on demand."""
+
+    source: str
+    actions: tuple[ActionDefinition, ...]
+    _graph: list = field(default_factory=list, repr=False, compare=False)
+
+    @property
+    def graph(self) -> Graph:
+        """The ontology as an RDF graph, parsed on first use (analysis needs only the action definitions)."""
+        if not self._graph:
+            self._graph.append(parse_ontology(Path(self.source)))
+        return self._graph[0]
+
+    def action(self, action_id: str) -> ActionDefinition:
+        """The action with this id; raise KeyError if the ontology has none."""
+        for action in self.actions:
+            if action.id == action_id:
+                return action
+        raise KeyError(action_id)
+
+
+def load_knowledge_base(path: str | Path | None = None, cache: bool = True) -> KnowledgeBase:
+    """Read an OWL ontology in RDF/XML (the shipped one by default); raise OntologyError if it is unusable.
+
+    Parsing the ontology and running the queries takes about 0.6 s, so the definitions read from a file are
+    cached (keyed by the file's SHA-256) under ``$XDG_CACHE_HOME/affordances``; ``cache=False`` reads afresh.
+    """
+    path = Path(path) if path is not None else DEFAULT_ONTOLOGY
+    if not path.is_file():
+        raise OntologyError(f"{path}: no such ontology file")
+    cache_file = _cache_file(path) if cache else None
+    actions = _read_cache(cache_file)
+    if actions is not None:
+        return KnowledgeBase(str(path), actions)
+    graph = parse_ontology(path)
+    actions = read_actions(graph, str(path))
+    _write_cache(cache_file, actions)
+    return KnowledgeBase(str(path), actions, [graph])
+
+
+def _cache_file(path: Path) -> Path:
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:32]
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "affordances"
+    return root / f"actions-{CACHE_VERSION}-{digest}.json"
+
+
+CACHE_VERSION = 2  # raise when ActionDefinition changes shape
+
+
+def _read_cache(cache_file: Path | None) -> tuple[ActionDefinition, ...] | None:
+    if cache_file is None or not cache_file.is_file():
+        return None
+    try:
+        return tuple(_action_from_dict(item) for item in json.loads(cache_file.read_text(encoding="utf-8")))
+    except (ValueError, KeyError, TypeError):
+        return None  # a damaged cache is read afresh
+
+
+def _write_cache(cache_file: Path | None, actions: tuple[ActionDefinition, ...]) -> None:
+    if cache_file is None:
+        return
+    try:
+        cache_file.parent.mkdir(parents=True, exist_ok=True)
+        temporary = cache_file.with_suffix(f".{os.getpid()}.tmp")
+        temporary.write_text(json.dumps([asdict(action) for action in actions], default=sorted), encoding="utf-8")
+        temporary.replace(cache_file)
+    except OSError:
+        pass  # no writable cache directory: every run reads the ontology afresh
+
+
+def _action_from_dict(item: dict) -> ActionDefinition:
+    return ActionDefinition(
+        **{**item,
+           "rows": tuple(EventChainRow(r["first"], r["second"], tuple(r["relations"])) for r in item["rows"]),
+           "topologies": frozenset(item["topologies"]),
+           "steps": tuple(PrimitiveStep(s["index"], s["name"], s["role"],
+                                        Transform(**s["transform"]) if s["transform"] else None, s["iri"])
+                          for s in item["steps"]),
+           "bindings": tuple(RoleBinding(**b) for b in item["bindings"])})
+
+
+def parse_ontology(path: Path) -> Graph:
+    """Parse an RDF/XML file into a graph and check that it declares an OWL ontology."""
+    graph = Graph()
+    try:
+        graph.parse(path, format="xml")
+    except (SAXParseException, ValueError, TypeError, AttributeError, UnicodeDecodeError) as error:
+        message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise OntologyError(f"{path}: not an OWL ontology in RDF/XML ({message})") from None
+    if (None, RDF.type, OWL.Ontology) not in graph:
+        raise OntologyError(f"{path}: not an OWL ontology (it declares no owl:Ontology)")
+    return graph
+
+
+def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
+    """Read every action's three layers and role bindings with the shipped queries, and check them."""
+    rows = _event_chains(graph, source)
+    topologies = _topologies(graph)
+    steps = _primitive_steps(graph, source)
+    defaults, overrides = _role_bindings(graph, source)
+    actions = []
+    seen = set()
+    for result in queries.run("actions", graph):
+        action_id = local_name(result.action)
+        if action_id in seen:  # an action under two categories: the first (sorted) category is kept
+            continue
+        seen.add(action_id)
+        if action_id not in topologies:
+            raise OntologyError(f"{source}: action {action_id} permits no topology (layer 2 missing)")
+        action_rows = rows[action_id]
+        bindings = _bindings_for(action_id, action_rows, steps.get(action_id, ()), defaults, overrides, source)
+        actions.append(ActionDefinition(
+            id=action_id,
+            label=str(result.label or action_id),
+            paper_name=str(result.paperName or result.label or action_id),
+            comment=str(result.comment or ""),
+            category=local_name(result.category) if result.category else "Action",
+            rows=action_rows,
+            topologies=frozenset(topologies[action_id]),
+            steps=steps.get(action_id, ()),
+            bindings=bindings,
+            knowledge=str(result.knowledge) if result.knowledge is not None else None,
+            iri=str(result.action),
+        ))
+    if not actions:
+        raise OntologyError(f"{source}: the ontology defines no actions (no class under aff:Action has an event chain)")
+    return tuple(sorted(actions, key=lambda action: action.id))
+
+
+def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, ...]]:
+    cells: dict[str, dict[str, dict]] = defaultdict(dict)
+    for result in queries.run("event_chains", graph):
+        action_id = local_name(result.action)
+        row = cells[action_id].setdefault(str(result.row), {
+            "roles": (local_name(result.firstRole), local_name(result.secondRole)), "cells": {}})
+        symbol = str(result.symbol)
+        if symbol not in SYMBOLS:
+            raise OntologyError(f"{source}: action {action_id} has a cell '{symbol}', not T, N or A")
+        keyframe = int(result.keyframe)
+        if keyframe in row["cells"]:
+            raise OntologyError(f"{source}: action {action_id} has two cells at keyframe {keyframe} in one row")
+        row["cells"][keyframe] = symbol
+    chains = {}
+    for action_id, action_rows in cells.items():
+        built = []
+        for row in action_rows.values():
+            keyframes = sorted(row["cells"])
+            if keyframes != list(range(len(keyframes))):
+                raise OntologyError(f"{source}: action {action_id}, row {'-'.join(row['roles'])}: keyframes "
+                                    f"{keyframes} are not 0, 1, 2, ...")
+            built.append(EventChainRow(*row["roles"], tuple(row["cells"][k] for k in keyframes)))
+        if len({len(row.relations) for row in built}) != 1:
+            raise OntologyError(f"{source}: action {action_id}: the rows of its event chain differ in length")
+        chains[action_id] = tuple(sorted(built, key=lambda row: (row.first, row.second)))
+    return defaultdict(tuple, chains)
+
+
+def _topologies(graph: Graph) -> dict[str, set[int]]:
+    permitted: dict[str, set[int]] = defaultdict(set)
+    for result in queries.run("topologies", graph):
+        number = int(result.number)
+        if number in TOPOLOGY_NUMBERS:
+            permitted[local_name(result.action)].add(number)
+    return permitted
+
+
+def _primitive_steps(graph: Graph, source: str) -> dict[str, tuple[PrimitiveStep, ...]]:
+    steps: dict[str, list[PrimitiveStep]] = defaultdict(list)
+    for result in queries.run("primitives", graph):
+        transform = None
+        if result.transform is not None:
+            if result.direction is None or result.offset is None:
+                raise OntologyError(f"{source}: transform {local_name(result.transform)} lacks offsetDirection "
+                                    "or offsetMetres")
+            transform = Transform(local_name(result.transform), str(result.direction), float(result.offset))
+        steps[local_name(result.action)].append(PrimitiveStep(
+            int(result.stepIndex), str(result.command),
+            local_name(result.role) if result.role is not None else None, transform, str(result.step)))
+    for action_id, action_steps in steps.items():
+        indices = [step.index for step in action_steps]
+        if sorted(indices) != list(range(1, len(indices) + 1)):
+            raise OntologyError(f"{source}: action {action_id}: primitive step indices {sorted(indices)} are not "
+                                "1, 2, 3, ...")
+    return {action_id: tuple(sorted(s, key=lambda step: step.index)) for action_id, s in steps.items()}
+
+
+def _role_bindings(graph: Graph, source: str):
+    defaults: dict[str, RoleBinding] = {}
+    overrides: dict[str, dict[str, RoleBinding]] = defaultdict(dict)
+    for result in queries.run("role_bindings", graph):
+        binding = RoleBinding(local_name(result.role), local_name(result.kind),
+                              local_name(result.relativeTo) if result.relativeTo is not None else None)
+        if binding.kind not in BINDING_KINDS:
+            raise OntologyError(f"{source}: role {binding.role} has binding kind {binding.kind}, which the reasoner "
+                                f"does not know (known: {', '.join(sorted(BINDING_KINDS))})")
+        if (binding.kind in RELATIVE_KINDS) != (binding.relative_to is not None):
+            raise OntologyError(f"{source}: a {binding.kind} binding of role {binding.role} "
+                                + ("needs relativeTo" if binding.kind in RELATIVE_KINDS else "takes no relativeTo"))
+        if result.action is None:
+            defaults[binding.role] = binding
+        else:
+            overrides[local_name(result.action)][binding.role] = binding
+    return defaults, overrides
+
+
+def _bindings_for(action_id, rows, steps, defaults, overrides, source) -> tuple[RoleBinding, ...]:
+    """The binding of every role the action needs, ordered so that each comes after the role it derives from."""
+    def rule(role: str) -> RoleBinding:
+        binding = overrides[action_id].get(role) or defaults.get(role)
+        if binding is None:
+            raise OntologyError(f"{source}: action {action_id} uses role {role}, which has no binding rule")
+        return binding
+
+    needed = {role for row in rows for role in (row.first, row.second)}
+    needed |= {step.role for step in steps if step.role is not None}
+    ordered: list[RoleBinding] = []
+    visiting: set[str] = set()
+
+    def visit(role: str) -> None:
+        if role in (binding.role for binding in ordered):
+            return
+        if role in visiting:
+            raise OntologyError(f"{source}: action {action_id}: the bindings of its roles form a cycle at {role}")
+        visiting.add(role)
+        binding = rule(role)
+        if binding.relative_to is not None:
+            visit(binding.relative_to)
+        ordered.append(binding)
+        visiting.discard(role)
+
+    for role in sorted(needed):
+        visit(role)
+    for row in rows:
+        for role in (row.first, row.second):
+            if rule(role).kind == "created_by_action" and row.precondition != "A":
+                raise OntologyError(f"{source}: action {action_id}: role {role} is created by the action, so its "
+                                    f"precondition with {row.second if role == row.first else row.first} must be A")
+    return tuple(ordered)

@@ -1,0 +1,15 @@
+"""The ontology's namespace and the few vocabulary terms the code names (structure, never action knowledge)."""
+
+from rdflib import Namespace
+
+ONTOLOGY_IRI = "https://w3id.org/manipulation-affordances/ontology"
+AFF = Namespace(ONTOLOGY_IRI + "#")
+
+
+def local_name(iri: str) -> str:
+    """Return the part of an IRI after its last '#' or '/': the id the project uses for actions and roles."""
+    text = str(iri)
+    for separator in ("#", "/"):
+        if separator in text:
+            text = text.rsplit(separator, 1)[1]
+    return text

@@ -1,0 +1,114 @@
+"""The afford command line: the table and JSON of analyze, sparql, export, table2, check, and exit code 2 with
+a one-line message (no traceback) for every kind of bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from rdflib import Graph
+
+from conftest import ROOT, SCENES
+from reasoner.cli import main
+from reasoner.vocabulary import AFF
+
+
+def afford(*args):
+    """Run ``afford`` in a fresh process; return (exit code, stdout, stderr)."""
+    done = subprocess.run([sys.executable, "-m", "reasoner.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=ROOT)
+    return done.returncode, done.stdout, done.stderr
+
+
+def test_analyze_prints_a_readable_table(capsys):
+    assert main(["analyze", str(SCENES / "scene1.json"), "--main", "cup", "--primary", "box",
+                 "--secondary", "red_pedestal"]) == 0
+    out = capsys.readouterr().out
+    assert "topology: [2, 2]" in out
+    header = next(line for line in out.splitlines() if line.startswith("action"))
+    assert header.split() == ["action", "verdict", "bindings", "reason", "/", "primitives"]
+    push_apart = next(line for line in out.splitlines() if line.startswith("push_apart "))
+    assert "permitted" in push_apart and "primary=box" in push_apart and "move(cup, T[push_through])" in push_apart
+    take_down = next(line for line in out.splitlines() if line.startswith("take_down "))
+    assert "denied" in take_down and "table rests on nothing" in take_down
+
+
+def test_analyze_json_has_the_documented_shape(capsys):
+    assert main(["analyze", str(SCENES / "scene2.json"), "--main", "apple", "--primary", "yellow_pedestal",
+                 "--secondary", "blue_plate", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["scene"] == "scene 2" and data["main"] == "apple" and data["topology"] == [2]
+    assert {"action", "label", "verdict", "bindings", "reasons", "primitives"} <= set(data["actions"][0])
+    by_id = {entry["action"]: entry for entry in data["actions"]}
+    put = by_id["put_on_top"]
+    assert put["verdict"] == "permitted" and put["bindings"]["secondary"] == "blue_plate"
+    assert put["bindings"]["main_support"] == "green_plate"
+    assert put["primitives"][0]["primitive"] == "move" and put["primitives"][0]["object"] == "apple"
+    assert by_id["stir"]["verdict"] == "needs_knowledge" and by_id["stir"]["reasons"]
+    assert by_id["cut"]["verdict"] == "denied" and by_id["cut"]["primitives"] == []
+
+
+def test_sparql_prints_rows_as_table_and_csv(capsys):
+    query = ROOT / "queries/examples/objects_that_afford_grasping.rq"
+    assert main(["sparql", str(SCENES / "scene1.json"), str(query), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["object", "apple", "box", "cup"]
+    assert main(["sparql", str(SCENES / "scene1.json"), str(query)]) == 0
+    assert capsys.readouterr().out.split() == ["object", "------", "apple", "box", "cup"]
+
+
+@pytest.mark.parametrize("fmt, parser", [("turtle", "turtle"), ("xml", "xml")])
+def test_export_writes_one_rdf_document_with_ontology_scene_and_affordances(tmp_path, fmt, parser):
+    out = tmp_path / f"export.{fmt}"
+    assert main(["export", str(SCENES / "scene3.json"), "--format", fmt, "--output", str(out)]) == 0
+    graph = Graph()
+    graph.parse(out, format=parser)
+    assert (AFF.push, None, None) in graph  # the ontology
+    assert len(list(graph.subjects(AFF.objectId, None))) == 9  # the scene: 8 objects and the hand
+    assert len(list(graph.subjects(None, AFF.Affordance))) > 100  # the affordances of every object
+
+
+def test_table2_reports_all_145_cells_agreeing(capsys):
+    assert main(["table2"]) == 0
+    out = capsys.readouterr().out
+    assert "145 of 145 cells agree" in out
+    assert out.count("<-- differs") == 0
+
+
+def test_check_runs_hermit(capsys):
+    assert main(["check"]) == 0
+    assert "consistent (HermiT)" in capsys.readouterr().out
+
+
+BAD_CALLS = [
+    (["analyze", "scenes/none.json", "--main", "cup"], "no such scene file"),
+    (["analyze", "scenes/scene1.json", "--main", "mug"], "main 'mug' is not an object of scene 'scene 1'"),
+    (["analyze", "scenes/scene1.json", "--main", "cup", "--primary", "plate"], "primary 'plate' is not an object"),
+    (["analyze", "scenes/scene1.json", "--main", "cup", "--secondary", "cup"], "the secondary 'cup' is the main"),
+    (["analyze", "scenes/scene1.json", "--main", "hand"], "is the robot's hand"),
+    (["analyze", "scenes/scene1.json", "--main", "cup", "--ontology", "pyproject.toml"], "not an OWL ontology"),
+    (["analyze", "scenes/scene1.json", "--main", "cup", "--ontology", "none.owl"], "no such ontology file"),
+    (["sparql", "scenes/scene1.json", "none.rq"], "no such query file"),
+    (["sparql", "scenes/scene1.json", "pyproject.toml"], "not a valid SPARQL query"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD_CALLS, ids=[m for _, m in BAD_CALLS])
+def test_bad_input_exits_2_with_one_line(args, message):
+    code, out, err = afford(*args)
+    assert code == 2
+    assert out == ""
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_bad_scene_file_exits_2(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"objects": [{"id": "a", "on": "b"}, {"id": "b", "on": "a"}]}')
+    code, out, err = afford("analyze", bad, "--main", "a")
+    assert code == 2 and out == "" and "supports form a cycle" in err and err.count("\n") == 1
+
+
+def test_analysis_path_imports_neither_open3d_nor_pybullet_nor_owlready2():
+    code = ("import sys; from reasoner.cli import main; main(['analyze', 'scenes/scene1.json', '--main', 'cup', "
+            "'--json']); print([m for m in ('open3d', 'pybullet', 'owlready2') if m in sys.modules], file=sys.stderr)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0 and done.stderr.strip() == "[]"

@@ -1,0 +1,195 @@
+"""The action ontology: OWL 2 DL that HermiT finds consistent, every term labelled and explained, the actions of
+Tables 1 and 2 with their three layers, and actions added the way Protégé would need no code change."""
+
+import shutil
+
+import pytest
+from rdflib import Graph, Literal, URIRef
+from rdflib.namespace import OWL, RDF, RDFS
+
+from conftest import SCENES, build_scene
+from reasoner.analysis import analyse
+from reasoner.consistency import check_consistency
+from reasoner.errors import OntologyError
+from reasoner.knowledge import DEFAULT_ONTOLOGY, load_knowledge_base
+from reasoner.scene import read_scene
+from reasoner.table2 import paper_table
+from reasoner.vocabulary import AFF, ONTOLOGY_IRI
+
+TABLE1_EXTRAS = {"pick_and_place", "push_from_a_to_b", "pick_apart", "pipetting", "pour", "drop"}
+KNOWLEDGE_ACTIONS = {"stir", "lever", "break_off", "uncover_by_pick_and_place", "uncover_by_pushing", "put_over",
+                     "push_over"}
+ROLES = {"hand", "main", "primary", "secondary", "load", "container", "main_support", "primary_support",
+         "secondary_support", "tool"}
+
+
+@pytest.fixture(scope="module")
+def graph():
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    return g
+
+
+def test_hermit_finds_the_ontology_consistent():
+    report = check_consistency()
+    assert report.consistent, str(report)
+    assert report.unsatisfiable == ()
+    assert report.classes > 35
+
+
+def test_ontology_has_a_stable_iri(graph):
+    assert (URIRef(ONTOLOGY_IRI), RDF.type, OWL.Ontology) in graph
+
+
+@pytest.mark.parametrize("kind", [OWL.Class, OWL.ObjectProperty, OWL.DatatypeProperty, OWL.AnnotationProperty])
+def test_every_class_and_property_has_a_label_and_a_comment(graph, kind):
+    terms = [t for t in graph.subjects(RDF.type, kind) if isinstance(t, URIRef)]
+    assert terms
+    for term in terms:
+        assert graph.value(term, RDFS.label) is not None, term
+        assert graph.value(term, RDFS.comment) is not None, term
+
+
+def test_every_object_role_of_section_2_1(graph):
+    roles = {str(r).split("#")[1] for r in graph.subjects(RDF.type, AFF.ObjectRole)}
+    assert roles == ROLES
+
+
+def test_all_actions_of_tables_1_and_2(kb):
+    _, rows = paper_table()
+    assert len(rows) == 29
+    ids = {action.id for action in kb.actions}
+    assert {row["action"] for row in rows} | TABLE1_EXTRAS == ids
+
+
+def test_actions_sit_under_the_categories_of_table_1(graph, kb):
+    categories = {"ActionWithMainSupport", "ActionWithoutMainSupport", "ActionWithLoadAndContainer"}
+    for action in kb.actions:
+        ancestors = {str(c).split("#")[1] for c in graph.transitive_objects(AFF[action.id], RDFS.subClassOf)
+                     if isinstance(c, URIRef)}
+        assert len(ancestors & categories) == 1, action.id
+
+
+def test_every_action_has_all_three_layers(kb):
+    for action in kb.actions:
+        assert action.rows and action.topologies and action.steps, action.id
+        assert len({len(row.relations) for row in action.rows}) == 1
+        # the hand touches nothing before and after the action, and the main at some keyframe
+        hand = next(row for row in action.rows if (row.first, row.second) == ("hand", "main"))
+        assert hand.relations[0] == hand.relations[-1] == "N" and "T" in hand.relations, action.id
+
+
+def test_actions_needing_knowledge_are_marked(kb):
+    marked = {action.id for action in kb.actions if action.knowledge}
+    assert KNOWLEDGE_ACTIONS <= marked
+    assert marked - KNOWLEDGE_ACTIONS <= TABLE1_EXTRAS  # only actions Table 2 lacks besides the seven
+
+
+def add_action_with_owlready2(source, target):
+    """Add an action 'tap_neighbour' to a copy of the ontology with owlready2, as Protégé would: a class, its
+    event chain, its one permitted topology and two primitives; RDF/XML in, RDF/XML out."""
+    import owlready2
+
+    world = owlready2.World()
+    onto = world.get_ontology(source.resolve().as_uri()).load()
+    with onto:
+        tap = owlready2.types.new_class("tap_neighbour", (onto.HandMainSupportAction,))
+        tap.label = [owlready2.locstr("tap neighbour", lang="en")]
+        tap.comment = ["Tap the main object while it leans on a neighbour."]
+        chain = onto.SemanticEventChain("tap_neighbour_sec")
+        rows = []
+        for first, second, symbols in (("hand", "main", "NTN"), ("main", "main_support", "TTT")):
+            row = onto.EventChainRow(f"tap_neighbour_{first}_{second}")
+            row.firstRole = onto[first]
+            row.secondRole = onto[second]
+            cells = []
+            for keyframe, symbol in enumerate(symbols):
+                cell = onto.EventChainCell(f"tap_neighbour_{first}_{second}_{keyframe}")
+                cell.keyframe = keyframe
+                cell.hasRelation = {"T": onto.touching, "N": onto.not_touching}[symbol]
+                cells.append(cell)
+            row.hasCell = cells
+            rows.append(row)
+        chain.hasRow = rows
+        steps = []
+        for index, transform in ((1, onto.pre_contact), (2, onto.strike)):
+            step = onto.PrimitiveStep(f"tap_neighbour_step_{index}")
+            step.stepIndex = index
+            step.primitive = onto.move_primitive
+            step.targetRole = onto.main
+            step.transform = transform
+            steps.append(step)
+        tap.is_a.append(onto.hasEventChain.value(chain))
+        tap.is_a.append(onto.permitsTopology.value(onto.topology_2))
+        for step in steps:
+            tap.is_a.append(onto.hasPrimitiveStep.value(step))
+    onto.save(file=str(target), format="rdfxml")
+
+
+def test_an_action_added_in_the_ontology_is_reported_with_no_code_change(tmp_path):
+    source = tmp_path / "original.owl"
+    shutil.copy(DEFAULT_ONTOLOGY, source)
+    edited = tmp_path / "edited.owl"
+    add_action_with_owlready2(source, edited)
+    kb = load_knowledge_base(edited, cache=False)
+    assert "tap_neighbour" in {action.id for action in kb.actions}
+    tap = kb.action("tap_neighbour")
+    assert tap.label == "tap neighbour" and tap.topologies == {2}
+    cup = analyse(kb, read_scene(SCENES / "scene1.json"), "cup")  # cup touches box: topology 2
+    entry = cup.entries("tap_neighbour")[0]
+    assert entry.verdict == "permitted"
+    assert [p.text for p in entry.primitives] == ["move(cup, T[pre_contact])", "move(cup, T[strike])"]
+    orange = analyse(kb, read_scene(SCENES / "scene3.json"), "orange")  # topology 1 only
+    assert orange.verdict("tap_neighbour") == "denied"
+
+
+def test_editing_a_layer_in_rdf_changes_the_verdict(tmp_path):
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    # forbid pushing anything that has a neighbour: remove topology 2 from push's restrictions
+    for restriction in list(g.objects(AFF.push, RDFS.subClassOf)):
+        if g.value(restriction, OWL.hasValue) == AFF.topology_2:
+            g.remove((AFF.push, RDFS.subClassOf, restriction))
+    edited = tmp_path / "edited.owl"
+    g.serialize(edited, format="xml")
+    scene = build_scene({"table": None, "a": "table", "b": "table"}, [("a", "b")])
+    assert analyse(load_knowledge_base(cache=False), scene, "a").verdict("push") == "permitted"
+    assert analyse(load_knowledge_base(edited, cache=False), scene, "a").verdict("push") == "denied"
+
+
+BAD_ONTOLOGIES = [
+    ("not xml at all", "not an OWL ontology in RDF/XML"),
+    ("<a><b></a>", "not an OWL ontology in RDF/XML"),
+    ('<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#"/>', "declares no owl:Ontology"),
+    ('<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:owl="http://www.w3.org/2002/07/owl#">'
+     '<owl:Ontology rdf:about="urn:x"/></rdf:RDF>', "defines no actions"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD_ONTOLOGIES, ids=[m for _, m in BAD_ONTOLOGIES])
+def test_an_ontology_file_that_is_not_usable_gets_a_one_line_error(tmp_path, text, message):
+    path = tmp_path / "bad.owl"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(OntologyError) as error:
+        load_knowledge_base(path, cache=False)
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_broken_event_chain_is_named(tmp_path):
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    g.set((AFF.push_hand_main_1, AFF.hasRelation, AFF.absent))
+    g.remove((AFF.push_hand_main_2, None, None))  # drop a cell: keyframes 0, 1 remain in that row only
+    g.remove((None, None, AFF.push_hand_main_2))
+    path = tmp_path / "broken.owl"
+    g.serialize(path, format="xml")
+    with pytest.raises(OntologyError, match="action push: the rows of its event chain differ in length"):
+        load_knowledge_base(path, cache=False)
+
+
+def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    fresh = load_knowledge_base(cache=False)
+    load_knowledge_base()  # writes the cache
+    assert list(tmp_path.glob("affordances/actions-*.json"))
+    assert load_knowledge_base().actions == fresh.actions

@@ -1,0 +1,124 @@
+"""The scene format: JSON and Turtle forms, the RDF assertion, and a clear error for every kind of bad input."""
+
+import json
+
+import pytest
+
+from conftest import SCENES
+from reasoner.analysis import analyse
+from reasoner.errors import SceneError
+from reasoner.scene import read_scene, scene_from_dict, scene_to_dict, scene_to_graph
+from reasoner.vocabulary import AFF
+
+
+def write(tmp_path, data, name="scene.json"):
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else json.dumps(data), encoding="utf-8")
+    return path
+
+
+def test_json_example_of_the_issue():
+    scene = scene_from_dict({"name": "example", "objects": [{"id": "cup", "label": "cup", "on": "table"},
+                                                            {"id": "table"}, {"id": "box", "on": "table"}],
+                             "touching": [["cup", "box"]]})
+    assert scene.object("cup").on == "table"
+    assert ("box", "cup") in scene.touching and ("cup", "table") in scene.touching  # `on` implies touching
+    assert scene.hand == "hand" and scene.object("hand").on is None
+
+
+def test_turtle_and_json_forms_of_scene_1_give_the_same_analysis(kb):
+    from_json, from_turtle = read_scene(SCENES / "scene1.json"), read_scene(SCENES / "scene1.ttl")
+    assert from_turtle.name == from_json.name
+    assert from_turtle.touching == from_json.touching
+    for main in ("cup", "apple", "red_pedestal"):
+        assert analyse(kb, from_json, main).to_dict() == analyse(kb, from_turtle, main).to_dict()
+
+
+def test_scene_round_trips_through_its_json_form():
+    scene = read_scene(SCENES / "scene2.json")
+    again = scene_from_dict(scene_to_dict(scene))
+    assert again == scene
+
+
+def test_scene_is_asserted_as_owl_individuals():
+    graph = scene_to_graph(read_scene(SCENES / "scene1.json"))
+    cups = [s for s, _, o in graph.triples((None, AFF.objectId, None)) if str(o) == "cup"]
+    assert len(cups) == 1
+    cup = cups[0]
+    assert (cup, AFF.restsOn, None) in graph
+    objects = {str(graph.value(o, AFF.objectId)) for o in graph.objects(cup, AFF.touches)}
+    assert objects == {"box", "red_pedestal", "table"}
+
+
+def test_scene_with_its_own_hand_keeps_it(tmp_path):
+    path = write(tmp_path, {"objects": [{"id": "table"}, {"id": "gripper", "hand": True}]})
+    scene = read_scene(path)
+    assert scene.hand == "gripper" and "hand" not in scene.ids
+    assert scene.name == "scene"  # the file's stem when the scene has no name
+
+
+BAD_SCENES = [
+    ("{ not json", "not valid JSON"),
+    ([1, 2], "must be a JSON object"),
+    ({"objects": []}, "non-empty list"),
+    ({"objects": [{"id": "cup"}], "colour": "red"}, "field 'colour', which the scene format does not define"),
+    ({"objects": [{"id": "cup", "weight": 2}]}, "object 'cup' has field 'weight'"),
+    ({"objects": [{"label": "cup"}]}, "has no 'id'"),
+    ({"objects": [{"id": "cup", "on": "table"}]}, "rests on 'table', which is not an object"),
+    ({"objects": [{"id": "cup"}], "touching": [["cup", "box"]]}, "names 'box', which is not an object"),
+    ({"objects": [{"id": "cup", "on": "cup"}]}, "rests on itself"),
+    ({"objects": [{"id": "a", "on": "b"}, {"id": "b", "on": "c"}, {"id": "c", "on": "a"}]},
+     "supports form a cycle: a -> b -> c -> a"),
+    ({"objects": [{"id": "cup"}, {"id": "cup"}]}, "'cup' is given twice"),
+    ({"objects": [{"id": "red pedestal"}]}, "is not valid"),
+    ({"objects": [{"id": "hand"}]}, "kept for the robot's hand"),
+    ({"objects": [{"id": "a", "hand": True}, {"id": "b", "hand": True}]}, "one hand"),
+    ({"objects": [{"id": "a", "hand": "yes"}]}, "'hand' must be true or false"),
+    ({"objects": [{"id": "cup"}], "touching": [["cup"]]}, "must be two object ids"),
+    ({"objects": [{"id": "cup"}], "touching": [["cup", "cup"]]}, "pairs an object with itself"),
+    ({"objects": [{"id": "cup"}], "touching": "cup"}, "'touching' must be a list"),
+    ({"objects": [{"id": "cup", "on": 3}]}, "'on' must be a string"),
+    ({"objects": [{"id": "cup"}], "clouds": "missing.npz"}, "clouds file 'missing.npz' does not exist"),
+]
+
+
+@pytest.mark.parametrize("data, message", BAD_SCENES, ids=[m for _, m in BAD_SCENES])
+def test_bad_json_scene_gets_a_one_line_error_naming_the_problem(tmp_path, data, message):
+    with pytest.raises(SceneError) as error:
+        read_scene(write(tmp_path, data))
+    assert message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+TURTLE_HEAD = """@prefix aff: <https://w3id.org/manipulation-affordances/ontology#> .
+@prefix : <urn:test#> .
+"""
+
+BAD_TURTLE = [
+    ("this is not turtle", "not valid Turtle"),
+    (":a aff:objectId 'a' .", "has no aff:SceneObject"),
+    (":a a aff:SceneObject ; aff:restsOn :b .", "rests on 'b', which is not an aff:SceneObject"),
+    (":a a aff:SceneObject ; aff:touches :b .", "names 'b', which is not an aff:SceneObject"),
+    (":a a aff:SceneObject ; aff:colour 'red' .", "which the scene format does not define"),
+    (":a a aff:SceneObject ; aff:restsOn :a .", "rests on itself"),
+    (":s1 a aff:Scene . :s2 a aff:Scene . :a a aff:SceneObject .", "describes 2 scenes"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD_TURTLE, ids=[m for _, m in BAD_TURTLE])
+def test_bad_turtle_scene_gets_a_one_line_error(tmp_path, text, message):
+    with pytest.raises(SceneError) as error:
+        read_scene(write(tmp_path, TURTLE_HEAD + text, "scene.ttl"))
+    assert message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_turtle_object_id_defaults_to_the_iri(tmp_path):
+    scene = read_scene(write(tmp_path, TURTLE_HEAD + ":table a aff:SceneObject . :cup a aff:SceneObject ; "
+                             "aff:restsOn :table .", "scene.ttl"))
+    assert scene.object("cup").on == "table"
+
+
+def test_missing_scene_file():
+    with pytest.raises(SceneError, match="no such scene file"):
+        read_scene("does/not/exist.json")
