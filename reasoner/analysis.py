@@ -9,7 +9,7 @@ from functools import lru_cache
 from .errors import SelectionError
 from .facts import SceneFacts, Subgraph, read_facts
 from .knowledge import KnowledgeBase
-from .model import Transform
+from .model import ActionDefinition, PrimitiveStep, Transform
 from .rules import NEEDS_KNOWLEDGE, PERMITTED, evaluate
 from .scene import Scene, scene_to_graph
 
@@ -112,14 +112,30 @@ def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = No
     entries = []
     for action in kb.actions:
         for evaluation in evaluate(action, facts, selection):
-            primitives = ()
-            if evaluation.verdict == PERMITTED:
-                primitives = tuple(BoundPrimitive(step.index, step.name, step.role,
-                                                  evaluation.bindings.get(step.role), step.transform)
-                                   for step in action.steps)
+            primitives = _bound(action, evaluation.bindings) if evaluation.verdict == PERMITTED else ()
             entries.append(ActionVerdict(action.id, action.label, evaluation.verdict, evaluation.bindings,
                                          evaluation.reasons, primitives))
     return Analysis(scene.name, main, facts.support.get(main), facts.topology.get(main, ()), tuple(entries))
+
+
+_BOUND: dict[tuple[int, str | None], tuple[PrimitiveStep, BoundPrimitive]] = {}
+
+
+def _bound(action: ActionDefinition, bindings: dict[str, str]) -> tuple[BoundPrimitive, ...]:
+    """The action's primitive steps bound to the objects of ``bindings``. Each bound step is kept, since the same
+    steps are bound to the same objects many times when every object of a scene is analysed (the values are
+    immutable, so sharing them is safe)."""
+    bound = []
+    for step in action.steps:
+        obj = bindings.get(step.role)
+        kept = _BOUND.get((id(step), obj))
+        if kept is None or kept[0] is not step:  # the identity check guards against a reused id()
+            if len(_BOUND) > 100_000:
+                _BOUND.clear()
+            kept = _BOUND[(id(step), obj)] = (step, BoundPrimitive(step.index, step.name, step.role, obj,
+                                                                   step.transform))
+        bound.append(kept[1])
+    return tuple(bound)
 
 
 def analyse_all(kb: KnowledgeBase, scene: Scene) -> tuple[Analysis, ...]:

@@ -2,22 +2,26 @@
 chain) and its permitted topologies, and say in words why it fails.
 
 The rules know only the binding kinds of the ontology (the_hand, selected, enumerated, support_of, resting_on,
-created_by_action) and the meaning of T, N and A; which action uses what comes from the ontology.
+created_by_action) and the meaning of T, N and A; which action uses what comes from the ontology. Two rules
+are the reasoner's own (docs/reasoning.md): a role taken from the selection, tried over the scene or bound to
+the hand must be an object of its own, while roles derived through the support relation may share an object
+(two objects on one table); and a failed binding is not tried further over the scene.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 from .facts import SceneFacts, Subgraph
 from .model import ActionDefinition, RoleBinding
 
 PERMITTED, DENIED, NEEDS_KNOWLEDGE = "permitted", "denied", "needs_knowledge"
+INDEPENDENT_KINDS = ("the_hand", "selected", "enumerated")
 
 
-@dataclass(frozen=True)
-class Evaluation:
+class Evaluation(NamedTuple):
     """One verdict on an action under one binding of its roles (roles that could not be bound are absent)."""
 
     action: ActionDefinition
@@ -26,23 +30,42 @@ class Evaluation:
     reasons: tuple[str, ...]
 
 
-@dataclass
-class _Branch:
-    bindings: dict[str, str | None] = field(default_factory=dict)
-    failures: list[str] = field(default_factory=list)
-
-    def extended(self, role: str, obj: str | None, failure: str | None = None) -> "_Branch":
-        failures = self.failures + [failure] if failure else list(self.failures)
-        return _Branch({**self.bindings, role: obj}, failures)
-
-
 def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str]) -> list[Evaluation]:
     """Every verdict on ``action`` for the selection (``main`` and optionally ``primary``, ``secondary``): one per
-    binding of its enumerated roles, or a single denial when no object can fill one of them."""
-    branches = [_Branch()]
-    for binding in binding_order(action, frozenset(selection)):
-        branches = [new for branch in branches for new in _bind(action, binding, branch, facts, selection)]
-    return [_judge(action, branch, facts, selection["main"]) for branch in branches]
+    binding of its enumerated roles, or a single denial when no object can fill one of them.
+
+    Roles are bound one after the other (see binding_order); the precondition cells and the distinctness of two
+    roles are checked as soon as both are bound, so the work shared by many candidates is done once.
+    """
+    plan = _plan(action, frozenset(selection))
+    topology = topology_failures(action, facts, selection["main"])
+    results: list[Evaluation] = []
+    bindings: dict[str, str] = {}  # the roles bound so far (an unbound role is absent)
+
+    def descend(level: int, failures: list[str]) -> None:
+        if level == len(plan.order):
+            bound = bindings.copy()
+            reasons = failures + topology
+            if action.knowledge:
+                results.append(Evaluation(action, NEEDS_KNOWLEDGE, bound, (action.knowledge, *reasons)))
+            else:
+                results.append(Evaluation(action, DENIED if reasons else PERMITTED, bound, tuple(reasons)))
+            return
+        binding, checks = plan.order[level], plan.checks[level]
+        for obj, failure in _options(action, binding, bindings, bool(failures), facts, selection):
+            if obj is None:
+                bindings.pop(binding.role, None)
+            else:
+                bindings[binding.role] = obj
+            found = [failure] if failure else []
+            # a candidate tried over the scene was chosen to pass these checks (see _candidates)
+            if checks != _NO_CHECKS and not (obj is not None and level in plan.tried):
+                _check(action, checks, bindings, facts, found)
+            descend(level + 1, failures + found if found else failures)
+        bindings.pop(binding.role, None)
+
+    descend(0, [])
+    return results
 
 
 # Bind the hand and the given selection first, then what derives from them, then what is tried over the
@@ -51,73 +74,120 @@ _PRIORITY = {"the_hand": 0, "selected": 1, "created_by_action": 1, "support_of":
              "enumerated": 4}
 
 
-@lru_cache(maxsize=1024)
+@dataclass(frozen=True)
+class _Plan:
+    """How to judge an action for a selection that gives certain roles: the order in which its roles are bound
+    and, per binding level, the role pairs that must differ and the precondition cells (T or N) that become
+    checkable once that role is bound."""
+
+    order: tuple[RoleBinding, ...]
+    checks: tuple[tuple[tuple[tuple[str, str], ...], tuple[tuple[str, str, str], ...]], ...]
+    tried: frozenset[int]  # the levels whose role is tried over the scene
+
+
+_NO_CHECKS = ((), ())
+
+
 def binding_order(action: ActionDefinition, given: frozenset[str]) -> tuple[RoleBinding, ...]:
     """The action's role bindings in binding order, for a selection that gives the roles in ``given``."""
-    def priority(binding: RoleBinding) -> tuple[int, str]:
-        kind = binding.kind
-        if kind == "selected" and binding.role not in given:
-            kind = "enumerated"
-        return _PRIORITY[kind], binding.role
+    return _plan(action, given).order
+
+
+@lru_cache(maxsize=1024)
+def _plan(action: ActionDefinition, given: frozenset[str]) -> _Plan:
+    def kind(binding: RoleBinding) -> str:
+        return "enumerated" if binding.kind == "selected" and binding.role not in given else binding.kind
 
     placed: list[RoleBinding] = []
-    waiting = sorted(action.bindings, key=priority)
+    waiting = sorted(action.bindings, key=lambda b: (_PRIORITY[kind(b)], b.role))
     while waiting:  # action.bindings is acyclic (checked when the ontology is read), so this ends
         ready = next(b for b in waiting if b.relative_to is None or b.relative_to in {p.role for p in placed})
         placed.append(ready)
         waiting.remove(ready)
-    return tuple(placed)
+    independent = {b.role for b in action.bindings if b.kind in INDEPENDENT_KINDS}
+    checks = []
+    for level, binding in enumerate(placed):
+        role, before = binding.role, [b.role for b in placed[:level]]
+        distinct = tuple((other, role) for other in before if role in independent or other in independent)
+        cells = tuple((row.first, row.second, row.precondition) for row in action.rows
+                      if row.precondition != "A" and role in (row.first, row.second)
+                      and {row.first, row.second} <= {role, *before})
+        checks.append((distinct, cells))
+    tried = frozenset(level for level, b in enumerate(placed) if kind(b) in ("enumerated", "resting_on"))
+    return _Plan(tuple(placed), tuple(checks), tried)
 
 
-def _bind(action: ActionDefinition, binding: RoleBinding, branch: _Branch, facts: SceneFacts,
-          selection: dict[str, str]) -> list[_Branch]:
+def _check(action: ActionDefinition, checks, bindings: dict[str, str], facts: SceneFacts,
+           failures: list[str]) -> None:
+    """Append why the newly bound role breaks distinctness or a precondition cell."""
+    distinct, cells = checks
+    for first, second in distinct:
+        obj = bindings.get(first)
+        if obj is not None and obj == bindings.get(second):
+            failures.append(f"binding: the {_words(first)} {obj} is also the {_words(second)}; "
+                            f"{action.label} needs them to be different objects")
+    touching = facts.touching
+    for first, second, relation in cells:
+        a, b = bindings.get(first), bindings.get(second)
+        if a is None or b is None or a == b:
+            continue
+        touch = b in touching.get(a, ())
+        if relation == "T" and not touch:
+            failures.append(f"precondition: the {_words(first)} {a} and the {_words(second)} {b} must touch "
+                            "(T), but they do not")
+        elif relation == "N" and touch:
+            failures.append(f"precondition: the {_words(first)} {a} and the {_words(second)} {b} must not "
+                            "touch (N), but they do")
+
+
+def _options(action: ActionDefinition, binding: RoleBinding, bindings: dict[str, str], failed: bool,
+             facts: SceneFacts, selection: dict[str, str]) -> list[tuple[str | None, str | None]]:
+    """The objects a role can be bound to next, each with the failure it brings (None: none)."""
     role, kind = binding.role, binding.kind
     if kind == "the_hand":
-        return [branch.extended(role, facts.hand)]
+        return [(facts.hand, None)]
     if kind == "created_by_action":
-        return [branch.extended(role, None)]
+        return [(None, None)]
     if kind == "selected" and role in selection:
-        return [branch.extended(role, selection[role])]
+        return [(selection[role], None)]
     if kind == "support_of":
-        start = branch.bindings.get(binding.relative_to)
+        start = bindings.get(binding.relative_to)
         if start is None:  # the role it derives from is unbound; that failure is reported already
-            return [branch.extended(role, None)]
+            return [(None, None)]
         support = facts.support.get(start)
         if support is None:
-            return [branch.extended(role, None, (
-                f"binding: the {_words(binding.relative_to)} {start} rests on nothing, so {action.label} has no "
-                f"{_words(role)} (the object the {_words(binding.relative_to)} rests on)"))]
-        return [branch.extended(role, support)]
-    # enumerated, resting_on, or selected without a selection: try every object that fits, unless the branch
-    # has failed already (a failed branch offers no binding to try)
-    if branch.failures:
-        return [branch.extended(role, None)]
-    candidates, wanted = _candidates(action, binding, branch, facts)
+            return [(None, f"binding: the {_words(binding.relative_to)} {start} rests on nothing, so {action.label} "
+                           f"has no {_words(role)} (the object the {_words(binding.relative_to)} rests on)")]
+        return [(support, None)]
+    # enumerated, resting_on, or selected without a selection: try every object that fits, unless the binding
+    # has failed already (a failed binding offers nothing to try)
+    if failed:
+        return [(None, None)]
+    candidates, wanted = _candidates(action, binding, bindings, facts)
     if not candidates:
-        return [branch.extended(role, None, (
-            f"binding: no object in the scene can be the {_words(role)} of {action.label}: it must be "
-            + " and ".join(wanted)))]
-    return [branch.extended(role, candidate) for candidate in candidates]
+        return [(None, f"binding: no object in the scene can be the {_words(role)} of {action.label}: it must be "
+                       + " and ".join(wanted))]
+    return [(candidate, None) for candidate in candidates]
 
 
-def _candidates(action: ActionDefinition, binding: RoleBinding, branch: _Branch,
+def _candidates(action: ActionDefinition, binding: RoleBinding, bindings: dict[str, str],
                 facts: SceneFacts) -> tuple[list[str], list[str]]:
     """The objects that can fill an enumerated role given the roles bound so far, and what they must be."""
     role = binding.role
     wanted = []
     if binding.kind == "resting_on":
-        start = branch.bindings.get(binding.relative_to)
+        start = bindings.get(binding.relative_to)
         pool = set(facts.resting_on.get(start, ())) if start is not None else set()
         wanted.append(f"an object resting on the {_words(binding.relative_to)} {start}")
     else:
         pool = set(facts.objects)
         wanted.append("another object than those already bound")
-    pool -= {obj for obj in branch.bindings.values() if obj is not None}
+    pool -= set(bindings.values())
     for row in action.rows:
         if role not in (row.first, row.second) or row.precondition == "A" or row.first == row.second:
             continue
         other_role = row.second if row.first == role else row.first
-        other = branch.bindings.get(other_role)
+        other = bindings.get(other_role)
         if other is None:  # not bound yet (or unbound): checked when it is bound, or not at all
             continue
         near = facts.touching.get(other, frozenset())
@@ -128,40 +198,6 @@ def _candidates(action: ActionDefinition, binding: RoleBinding, branch: _Branch,
             pool -= near
             wanted.append(f"not touching the {_words(other_role)} {other}")
     return sorted(pool), wanted
-
-
-def _judge(action: ActionDefinition, branch: _Branch, facts: SceneFacts, main: str) -> Evaluation:
-    failures = list(branch.failures)
-    bound = {role: obj for role, obj in branch.bindings.items() if obj is not None}
-    clashes = set()
-    roles = [role for role in action.roles if role in bound]
-    for i, role in enumerate(roles):
-        for other in roles[i + 1:]:
-            # Roles derived through the support relation may share an object (two objects on one table);
-            # a role taken from the selection or the scene must be an object of its own.
-            if bound[role] == bound[other] and (_independent(action, role) or _independent(action, other)):
-                failures.append(f"binding: the {_words(other)} {bound[other]} is also the {_words(role)}; "
-                                f"{action.label} needs them to be different objects")
-                clashes.add(bound[role])
-    for row in action.rows:
-        a, b = bound.get(row.first), bound.get(row.second)
-        if a is None or b is None or row.precondition == "A" or a in clashes or b in clashes:
-            continue
-        touch = facts.touches(a, b)
-        if row.precondition == "T" and not touch:
-            failures.append(f"precondition: the {_words(row.first)} {a} and the {_words(row.second)} {b} must touch "
-                            "(T), but they do not")
-        elif row.precondition == "N" and touch:
-            failures.append(f"precondition: the {_words(row.first)} {a} and the {_words(row.second)} {b} must not "
-                            "touch (N), but they do")
-    failures.extend(topology_failures(action, facts, main))
-    if action.knowledge:
-        return Evaluation(action, NEEDS_KNOWLEDGE, bound, (action.knowledge, *failures))
-    return Evaluation(action, DENIED if failures else PERMITTED, bound, tuple(failures))
-
-
-def _independent(action: ActionDefinition, role: str) -> bool:
-    return action.binding(role).kind in ("the_hand", "selected", "enumerated")
 
 
 def topology_failures(action: ActionDefinition, facts: SceneFacts, main: str) -> list[str]:
