@@ -127,7 +127,7 @@ def parse_ontology(path: Path) -> Graph:
 def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
     """Read every action's three layers and role bindings with the shipped queries, and check them."""
     rows = _event_chains(graph, source)
-    topologies = _topologies(graph)
+    topologies = _topologies(graph, source)
     steps = _primitive_steps(graph, source)
     defaults, overrides = _role_bindings(graph, source)
     actions = []
@@ -139,8 +139,12 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
         seen.add(action_id)
         if action_id not in topologies:
             raise OntologyError(f"{source}: action {action_id} permits no topology (layer 2 missing)")
+        if action_id not in steps:
+            raise OntologyError(f"{source}: action {action_id} has no movement primitives (layer 3 missing)")
         action_rows = rows[action_id]
-        bindings = _bindings_for(action_id, action_rows, steps.get(action_id, ()), defaults, overrides, source)
+        if not action_rows:
+            raise OntologyError(f"{source}: action {action_id}: its event chain has no rows with cells (layer 1)")
+        bindings = _bindings_for(action_id, action_rows, steps[action_id], defaults, overrides, source)
         actions.append(ActionDefinition(
             id=action_id,
             label=str(result.label or action_id),
@@ -149,7 +153,7 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
             category=local_name(result.category) if result.category else "Action",
             rows=action_rows,
             topologies=frozenset(topologies[action_id]),
-            steps=steps.get(action_id, ()),
+            steps=steps[action_id],
             bindings=bindings,
             knowledge=str(result.knowledge) if result.knowledge is not None else None,
             iri=str(result.action),
@@ -187,12 +191,14 @@ def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, .
     return defaultdict(tuple, chains)
 
 
-def _topologies(graph: Graph) -> dict[str, set[int]]:
+def _topologies(graph: Graph, source: str) -> dict[str, set[int]]:
     permitted: dict[str, set[int]] = defaultdict(set)
     for result in queries.run("topologies", graph):
         number = int(result.number)
-        if number in TOPOLOGY_NUMBERS:
-            permitted[local_name(result.action)].add(number)
+        if number not in TOPOLOGY_NUMBERS:
+            raise OntologyError(f"{source}: action {local_name(result.action)} permits topology {number}; Fig. 4 "
+                                "has topologies 1, 2 and 3")
+        permitted[local_name(result.action)].add(number)
     return permitted
 
 

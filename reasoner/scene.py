@@ -32,6 +32,7 @@ HAND_ID = "hand"
 ID_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
 SCENE_FIELDS = {"name", "objects", "touching", "comment", "clouds"}
 OBJECT_FIELDS = {"id", "label", "on", "hand", "comment"}
+ADDED_HAND_COMMENT = "added by the reasoner: the scene names no hand"
 
 
 @dataclass(frozen=True)
@@ -93,8 +94,7 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
         if HAND_ID in ids:
             raise SceneError(f"{source}: object id {HAND_ID!r} is kept for the robot's hand: mark that object "
                              '"hand": true or rename it')
-        objects.append(SceneObject(HAND_ID, "robot hand", hand=True,
-                                   comment="added by the reasoner: the scene names no hand"))
+        objects.append(SceneObject(HAND_ID, "robot hand", hand=True, comment=ADDED_HAND_COMMENT))
         ids.append(HAND_ID)
     known = set(ids)
     for obj in objects:
@@ -199,7 +199,7 @@ def scene_to_dict(scene: Scene) -> dict:
     """The JSON form of a scene (the reasoner's added hand left out)."""
     objects = []
     for obj in scene.objects:
-        if obj.hand and obj.id == HAND_ID and obj.comment == "added by the reasoner: the scene names no hand":
+        if obj.hand and obj.id == HAND_ID and obj.comment == ADDED_HAND_COMMENT:
             continue
         item = {"id": obj.id}
         for key in ("label", "on", "comment"):

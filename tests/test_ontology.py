@@ -193,3 +193,22 @@ def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
     load_knowledge_base()  # writes the cache
     assert list(tmp_path.glob("affordances/actions-*.json"))
     assert load_knowledge_base().actions == fresh.actions
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda g: g.set((AFF.topology_3, AFF.topologyNumber, Literal(4))), "permits topology 4"),
+    (lambda g: [g.remove((AFF.push, RDFS.subClassOf, r)) for r in list(g.objects(AFF.push, RDFS.subClassOf))
+                if g.value(r, OWL.onProperty) == AFF.hasPrimitiveStep], "push has no movement primitives"),
+    (lambda g: [g.remove((AFF.push, RDFS.subClassOf, r)) for r in list(g.objects(AFF.push, RDFS.subClassOf))
+                if g.value(r, OWL.onProperty) == AFF.permitsTopology], "push permits no topology"),
+    (lambda g: g.remove((AFF.push_sec, AFF.hasRow, None)), "push: its event chain has no rows"),
+    (lambda g: g.set((AFF.main_default_binding, AFF.bindingKind, AFF.guessed)), "binding kind guessed"),
+])
+def test_an_incomplete_action_is_named(tmp_path, edit, message):
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    edit(g)
+    path = tmp_path / "incomplete.owl"
+    g.serialize(path, format="xml")
+    with pytest.raises(OntologyError, match=message):
+        load_knowledge_base(path, cache=False)
