@@ -83,8 +83,16 @@ def run_analyze(args) -> int:
     scene = read_scene(args.scene)
     kb = load_knowledge_base(args.ontology)
     result = analyse(kb, scene, args.main, args.primary, args.secondary)
+    grounded, note = _ground(scene, result)
     if args.json:
-        print(json.dumps(result.to_dict(), indent=2))
+        data = result.to_dict()
+        for entry, grounding in zip(data["actions"], grounded):
+            if grounding is not None:
+                entry["grounded"] = [step.to_dict() for step in grounding.steps]
+                entry["grounding_error"] = grounding.error
+        print(json.dumps(data, indent=2))
+        if note:
+            print(note, file=sys.stderr)
         return 0
     from .rules import describe_subgraph
 
@@ -99,7 +107,45 @@ def run_analyze(args) -> int:
         rows.append((entry.action, entry.verdict, bindings, detail))
     print()
     print(format_table(("action", "verdict", "bindings", "reason / primitives"), rows))
+    if note:
+        print(f"\n{note}")
+    if any(grounding is not None for grounding in grounded):
+        print(f"\ngrounded primitives (clouds {scene.clouds}; metres, cloud frame; R's columns are the tool axes, "
+              "z into the object):")
+        for entry, grounding in zip(result.actions, grounded):
+            if grounding is None:
+                continue
+            bindings = ", ".join(f"{r}={o}" for r, o in entry.bindings.items() if r not in ("hand", "main"))
+            print(f"  {entry.action}" + (f" ({bindings})" if bindings else "") + ":")
+            if grounding.error:
+                print(f"    cannot be grounded: {grounding.error}")
+            for step in grounding.steps:
+                if step.rotation is None:
+                    print(f"    {step.index}. {step.text}")
+                else:
+                    rotation = "[" + ", ".join("[" + ", ".join(f"{v:.2f}" for v in row) + "]"
+                                               for row in step.rotation) + "]"
+                    print(f"    {step.index}. {step.text}: p = [{', '.join(f'{v:.3f}' for v in step.translation)}]"
+                          f", R = {rotation}")
     return 0
+
+
+def _ground(scene, result):
+    """Ground the permitted entries' primitives when the scene has clouds and a grounder is installed: one
+    GroundedEntry or None per entry of ``result``, and a note for the user (or None)."""
+    from .grounding import find_grounder
+
+    if scene.clouds is None:
+        return [None] * len(result.actions), None
+    grounder = find_grounder()
+    if grounder is None:
+        return [None] * len(result.actions), ("the scene has point clouds, but no grounding plug-in is installed "
+                                              "(pip install the project with its geometry extra)")
+    permitted = [i for i, entry in enumerate(result.actions) if entry.primitives]
+    grounded = [None] * len(result.actions)
+    for index, grounding in zip(permitted, grounder(scene.clouds, [result.actions[i].primitives for i in permitted])):
+        grounded[index] = grounding
+    return grounded, None
 
 
 def run_sparql(args) -> int:

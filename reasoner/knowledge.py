@@ -24,7 +24,6 @@ DEFAULT_ONTOLOGY = queries.PROJECT_ROOT / "ontology" / "manipulation.owl"
 # The binding rules the reasoner implements (reasoner/binding.py); the ontology says which role uses which.
 BINDING_KINDS = {"the_hand", "selected", "enumerated", "support_of", "resting_on", "created_by_action"}
 RELATIVE_KINDS = {"support_of", "resting_on"}
-TOPOLOGY_NUMBERS = {1, 2, 3}
 SYMBOLS = {"T", "N", "A"}
 
 
@@ -127,7 +126,7 @@ def parse_ontology(path: Path) -> Graph:
 def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
     """Read every action's three layers and role bindings with the shipped queries, and check them."""
     rows = _event_chains(graph, source)
-    topologies = _topologies(graph, source)
+    topologies = _topologies(graph)
     steps = _primitive_steps(graph, source)
     defaults, overrides = _role_bindings(graph, source)
     actions = []
@@ -191,14 +190,10 @@ def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, .
     return defaultdict(tuple, chains)
 
 
-def _topologies(graph: Graph, source: str) -> dict[str, set[int]]:
+def _topologies(graph: Graph) -> dict[str, set[int]]:
     permitted: dict[str, set[int]] = defaultdict(set)
     for result in queries.run("topologies", graph):
-        number = int(result.number)
-        if number not in TOPOLOGY_NUMBERS:
-            raise OntologyError(f"{source}: action {local_name(result.action)} permits topology {number}; Fig. 4 "
-                                "has topologies 1, 2 and 3")
-        permitted[local_name(result.action)].add(number)
+        permitted[local_name(result.action)].add(int(result.number))
     return permitted
 
 

@@ -50,6 +50,11 @@ def test_every_class_and_property_has_a_label_and_a_comment(graph, kind):
         assert graph.value(term, RDFS.comment) is not None, term
 
 
+def test_the_topologies_are_the_three_graphs_of_fig_4(graph):
+    numbers = sorted(int(graph.value(t, AFF.topologyNumber)) for t in graph.subjects(RDF.type, AFF.Topology))
+    assert numbers == [1, 2, 3]  # the types queries/topology.rq computes
+
+
 def test_every_object_role_of_section_2_1(graph):
     roles = {str(r).split("#")[1] for r in graph.subjects(RDF.type, AFF.ObjectRole)}
     assert roles == ROLES
@@ -196,7 +201,6 @@ def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda g: g.set((AFF.topology_3, AFF.topologyNumber, Literal(4))), "permits topology 4"),
     (lambda g: [g.remove((AFF.push, RDFS.subClassOf, r)) for r in list(g.objects(AFF.push, RDFS.subClassOf))
                 if g.value(r, OWL.onProperty) == AFF.hasPrimitiveStep], "push has no movement primitives"),
     (lambda g: [g.remove((AFF.push, RDFS.subClassOf, r)) for r in list(g.objects(AFF.push, RDFS.subClassOf))
