@@ -1,0 +1,52 @@
+"""The plug-in boundary between the reasoner and the geometry: a *grounder* fills the move(object, T) primitives
+of permitted actions with a rotation R and a translation p computed from the scene's point clouds.
+
+A grounder is a function registered under the entry-point group ``afford.grounders``::
+
+    ground(clouds: str, entries: Sequence[Sequence[BoundPrimitive]]) -> list[GroundedEntry]
+
+``clouds`` is the path of the scene's labelled ``.npz`` cloud (its names are the scene's object ids), ``entries``
+the primitives of each permitted action; it returns one GroundedEntry per entry, in order. The reasoner never
+imports the geometry itself: ``geometry/`` registers ``geometry.reasoner_plugin:ground``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+
+Vector = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class GroundedStep:
+    """One primitive with its geometry, in the cloud frame (metres): for a move, the rotation R (3 x 3, the
+    end effector's axes as columns), the translation p, the unit approach direction and the object's reference
+    position (T is applied to the pose at that position with identity orientation); None otherwise."""
+
+    index: int
+    text: str
+    rotation: tuple[Vector, Vector, Vector] | None
+    translation: Vector | None
+    approach: Vector | None
+    position: Vector | None
+
+    def to_dict(self) -> dict:
+        """The JSON form."""
+        return {"index": self.index, "text": self.text, "rotation": self.rotation, "translation": self.translation,
+                "approach": self.approach, "position": self.position}
+
+
+@dataclass(frozen=True)
+class GroundedEntry:
+    """The grounded primitives of one permitted action, or why they could not be grounded (``error``)."""
+
+    steps: tuple[GroundedStep, ...]
+    error: str | None = None
+
+
+def find_grounder():
+    """The registered grounder, or None when no package provides one."""
+    for entry_point in sorted(entry_points(group="afford.grounders"), key=lambda e: e.name):
+        return entry_point.load()
+    return None
