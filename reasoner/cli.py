@@ -15,9 +15,14 @@ from .errors import AffordanceError, QueryError
 EXIT_BAD_INPUT = 2
 
 
+BUILT_IN = ("analyze", "sparql", "export", "table2", "check")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code (2 for bad input, with a one-line message on stderr)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    # A built-in command needs no plug-in: not loading them keeps numpy, scipy and open3d off the analysis path.
+    parser = build_parser(plugins=not (argv and argv[0] in BUILT_IN))
     args = parser.parse_args(argv)
     try:
         return args.run(args)
@@ -28,8 +33,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand, the registered plugins' included."""
+def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
+    """The argument parser with every subcommand, the registered plug-ins' included unless ``plugins`` is False."""
     parser = argparse.ArgumentParser(prog="afford", description="Context-dependent action affordances of a "
                                      "tabletop scene from an ontology of manipulation actions.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -65,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     _ontology_option(check)
     check.set_defaults(run=run_check)
 
-    for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name):
+    for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name) if plugins else ():
         entry_point.load()(sub)
     return parser
 

@@ -112,3 +112,13 @@ def test_analysis_path_imports_neither_open3d_nor_pybullet_nor_owlready2():
             "'--json']); print([m for m in ('open3d', 'pybullet', 'owlready2') if m in sys.modules], file=sys.stderr)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0 and done.stderr.strip() == "[]"
+
+
+def test_an_exported_graph_reads_back_as_the_same_scene(tmp_path):
+    from reasoner.scene import read_scene
+
+    out = tmp_path / "scene2.ttl"
+    assert main(["export", str(SCENES / "scene2.json"), "--format", "turtle", "--output", str(out)]) == 0
+    again, original = read_scene(out), read_scene(SCENES / "scene2.json")
+    assert again.name == original.name and again.touching == original.touching
+    assert {o.id: o.on for o in again.objects} == {o.id: o.on for o in original.objects}
