@@ -88,7 +88,7 @@ def run_analyze(args) -> int:
     scene = read_scene(args.scene)
     kb = load_knowledge_base(args.ontology)
     result = analyse(kb, scene, args.main, args.primary, args.secondary)
-    grounded, note = _ground(scene, result)
+    grounded, note = _ground(kb, scene, result)
     if args.json:
         data = result.to_dict()
         for entry, grounding in zip(data["actions"], grounded):
@@ -135,10 +135,10 @@ def run_analyze(args) -> int:
     return 0
 
 
-def _ground(scene, result):
+def _ground(kb, scene, result):
     """Ground the permitted entries' primitives when the scene has clouds and a grounder is installed: one
     GroundedEntry or None per entry of ``result``, and a note for the user (or None)."""
-    from .grounding import find_grounder
+    from .grounding import GroundingRequest, find_grounder
 
     if scene.clouds is None:
         return [None] * len(result.actions), None
@@ -147,8 +147,10 @@ def _ground(scene, result):
         return [None] * len(result.actions), ("the scene has point clouds, but no grounding plug-in is installed "
                                               "(pip install the project with its geometry extra)")
     permitted = [i for i, entry in enumerate(result.actions) if entry.primitives]
+    requests = [GroundingRequest(result.actions[i].action, kb.action(result.actions[i].action).approach,
+                                 result.actions[i].primitives) for i in permitted]
     grounded = [None] * len(result.actions)
-    for index, grounding in zip(permitted, grounder(scene.clouds, [result.actions[i].primitives for i in permitted])):
+    for index, grounding in zip(permitted, grounder(scene.clouds, requests)):
         grounded[index] = grounding
     return grounded, None
 

@@ -3,10 +3,11 @@ of permitted actions with a rotation R and a translation p computed from the sce
 
 A grounder is a function registered under the entry-point group ``afford.grounders``::
 
-    ground(clouds: str, entries: Sequence[Sequence[BoundPrimitive]]) -> list[GroundedEntry]
+    ground(clouds: str, requests: Sequence[GroundingRequest]) -> list[GroundedEntry]
 
-``clouds`` is the path of the scene's labelled ``.npz`` cloud (its names are the scene's object ids), ``entries``
-the primitives of each permitted action; it returns one GroundedEntry per entry, in order. The reasoner never
+``clouds`` is the path of the scene's labelled ``.npz`` cloud (its names are the scene's object ids), each
+request the primitives of one permitted action and where its hand comes from; it returns one GroundedEntry per
+request, in order. The reasoner never
 imports the geometry itself: ``geometry/`` registers ``geometry.reasoner_plugin:ground``.
 """
 
@@ -16,6 +17,16 @@ from dataclasses import dataclass
 from importlib.metadata import entry_points
 
 Vector = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class GroundingRequest:
+    """What a grounder needs of one permitted action: its id, where the hand comes from (the action's
+    ``aff:approachFrom``: ``"above"`` or ``"side"``) and its bound primitives (reasoner.analysis.BoundPrimitive)."""
+
+    action: str
+    approach: str
+    primitives: tuple
 
 
 @dataclass(frozen=True)

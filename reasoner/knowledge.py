@@ -24,6 +24,8 @@ DEFAULT_ONTOLOGY = queries.PROJECT_ROOT / "ontology" / "manipulation.owl"
 # The binding rules the reasoner implements (reasoner/binding.py); the ontology says which role uses which.
 BINDING_KINDS = {"the_hand", "selected", "enumerated", "support_of", "resting_on", "created_by_action"}
 RELATIVE_KINDS = {"support_of", "resting_on"}
+# Where the hand comes from when primitives are grounded (aff:approachFrom), as geometry/grounding.py knows them.
+APPROACHES = ("above", "side")
 SYMBOLS = {"T", "N", "A"}
 
 
@@ -75,7 +77,7 @@ def _cache_file(path: Path) -> Path:
     return root / f"actions-{CACHE_VERSION}-{digest}.json"
 
 
-CACHE_VERSION = 2  # raise when ActionDefinition changes shape
+CACHE_VERSION = 3  # raise when ActionDefinition changes shape
 
 
 def _read_cache(cache_file: Path | None) -> tuple[ActionDefinition, ...] | None:
@@ -136,6 +138,9 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
         if action_id in seen:  # an action under two categories: the first (sorted) category is kept
             continue
         seen.add(action_id)
+        if result.approachFrom is not None and str(result.approachFrom) not in APPROACHES:
+            raise OntologyError(f"{source}: action {action_id} approaches from {str(result.approachFrom)!r}; the "
+                                f"grounding knows {', '.join(APPROACHES)}")
         if action_id not in topologies:
             raise OntologyError(f"{source}: action {action_id} permits no topology (layer 2 missing)")
         if action_id not in steps:
@@ -156,6 +161,7 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
             bindings=bindings,
             knowledge=str(result.knowledge) if result.knowledge is not None else None,
             iri=str(result.action),
+            approach=str(result.approachFrom) if result.approachFrom is not None else "above",
         ))
     if not actions:
         raise OntologyError(f"{source}: the ontology defines no actions (no class under aff:Action has an event chain)")

@@ -63,6 +63,7 @@ class ActionDefinition:
     bindings: tuple[RoleBinding, ...]
     knowledge: str | None
     iri: str = ""
+    approach: str = "above"
 
     @property
     def roles(self) -> tuple[str, ...]:

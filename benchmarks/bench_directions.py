@@ -1,0 +1,83 @@
+"""Benchmark: free and forbidden directions of a main object with 5 neighbours of 20,000 points each.
+
+Prints the time of the whole direction computation (target: under 100 ms), the time of the literal implementation
+(every voxel pair's distance by brute force, as the paper's text reads, binned into one histogram), their ratio
+(goal: at least 40) and whether the two forbidden sets agree. Run: ``python benchmarks/bench_directions.py``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.distance import cdist
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from geometry import directions as D  # noqa: E402
+from geometry.shapes import add_noise, box_surface, cylinder_surface, sphere_surface  # noqa: E402
+from geometry.voxels import voxelise  # noqa: E402
+
+POINTS = 20_000
+REPEATS = 5
+
+
+def scene() -> dict[str, np.ndarray]:
+    """A 10 cm box on a 60 cm table, with a cylinder, a sphere and two boxes around it (metres, z up)."""
+    clouds = {
+        "main": box_surface((0.1, 0.1, 0.1), (0, 0, 0.05), POINTS, 0),
+        "table": box_surface((0.6, 0.6, 0.04), (0, 0, -0.02), POINTS, 1),
+        "cylinder": cylinder_surface(0.04, 0.12, (0.09, 0, 0.06), POINTS, 2),
+        "ball": sphere_surface(0.05, (-0.1, 0, 0.05), POINTS, 3),
+        "left": box_surface((0.08, 0.08, 0.08), (0, 0.095, 0.04), POINTS, 4),
+        "right": box_surface((0.06, 0.12, 0.09), (0, -0.115, 0.045), POINTS, 5),
+    }
+    return {name: add_noise(points, 0.0005, index) for index, (name, points) in enumerate(clouds.items())}
+
+
+def literal(clouds: dict[str, np.ndarray], main: str) -> np.ndarray:
+    """The same answer computed literally: all voxel pairs by brute force, one histogram of every pair's distance."""
+    voxels = {name: voxelise(points, D.DEFAULT_VOXEL, name) for name, points in clouds.items()}
+    mine = voxels[main]
+    axes = []
+    for name, theirs in voxels.items():
+        if name == main:
+            continue
+        pairs = cdist(mine.points, theirs.points)  # every voxel pair, as the paper bins them
+        width = D.DEFAULT_VOXEL
+        np.histogram(pairs, bins=np.arange(0, pairs.max() + 2 * width, width))  # the paper's all-pairs histogram
+        if pairs.min() > D.DEFAULT_RADIUS:
+            continue
+        nearest = pairs.argmin(axis=1)
+        distances = pairs[np.arange(len(nearest)), nearest]
+        back = pairs.min(axis=0)
+        axes.append(D.neighbour_directions(name, mine, theirs, distances=distances, nearest=nearest, back=back).axes)
+    return D.forbidden_mask(D.fibonacci_sphere(D.DEFAULT_SAMPLES), np.concatenate(axes), D.DEFAULT_RIM)
+
+
+def timed(function, *args):
+    function(*args)  # warm up: imports, allocations
+    start = time.perf_counter()
+    for _ in range(REPEATS):
+        value = function(*args)
+    return (time.perf_counter() - start) / REPEATS, value
+
+
+def main() -> None:
+    clouds = scene()
+    fast_time, fast = timed(D.approach_directions, clouds, "main")
+    slow_time, slow = timed(literal, clouds, "main")
+    agree = np.array_equal(fast.forbidden, slow)
+    print(f"neighbours within {D.DEFAULT_RADIUS} m: {len(fast.neighbours)} "
+          f"({', '.join(n.object for n in fast.neighbours)}), {POINTS} points per object")
+    print(f"direction computation (k-d trees): {fast_time * 1000:8.1f} ms   (target < 100 ms)")
+    print(f"literal all voxel pairs (cdist):   {slow_time * 1000:8.1f} ms")
+    print(f"ratio literal / ours:              {slow_time / fast_time:8.1f}      (goal >= 40)")
+    print(f"forbidden sets agree:              {agree} (free fraction {fast.free_fraction:.3f}; "
+          f"{int((fast.forbidden != slow).sum())} of {len(slow)} samples differ)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,83 @@
+"""The ``afford directions`` subcommand (geometry/directions_cli.py), called through its register function."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from geometry.clouds import write_labelled_cloud
+from geometry.directions_cli import register
+from geometry.shapes import box_surface
+from reasoner.errors import CloudError
+
+
+def run(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="afford")
+    register(parser.add_subparsers())
+    args = parser.parse_args(["directions", *argv])
+    return args.run(args)
+
+
+@pytest.fixture(scope="module")
+def cubes(tmp_path_factory):
+    path = tmp_path_factory.mktemp("clouds") / "cubes.npz"
+    write_labelled_cloud(path, {"green": box_surface((0.1, 0.1, 0.1), (0, 0, 0), 5000, 1),
+                                "blue": box_surface((0.1, 0.1, 0.1), (0.1, 0, 0), 5000, 2),
+                                "far": box_surface((0.05, 0.05, 0.05), (1, 1, 0), 2000, 3)})
+    return path
+
+
+def test_json_has_exactly_the_fields_of_the_issue(cubes, capsys):
+    assert run(str(cubes), "--main", "green", "--json") == 0
+    result = json.loads(capsys.readouterr().out)
+    assert list(result) == ["main", "neighbours", "free_fraction", "approach"]
+    assert result["main"] == "green" and [n["object"] for n in result["neighbours"]] == ["blue"]
+    assert set(result["neighbours"][0]) == {"object", "forbidden_axes"}
+    axes = np.array(result["neighbours"][0]["forbidden_axes"])
+    assert np.allclose(np.linalg.norm(axes, axis=1), 1, atol=1e-5) and (axes[:, 0] > 0.5).all()
+    assert 0 < result["free_fraction"] < 1 and np.allclose(result["approach"], [0, 0, 1])
+
+
+def test_no_neighbour_within_radius_is_said_in_json_and_text(cubes, capsys):
+    assert run(str(cubes), "--main", "far", "--json") == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out) == {"main": "far", "neighbours": [], "free_fraction": 1.0, "approach": [0, 0, 1]}
+    assert "every direction is free" in captured.err
+    assert run(str(cubes), "--main", "far", "--radius", "0.02") == 0
+    assert "no object within 0.02 m of far: every direction is free" in capsys.readouterr().out
+
+
+def test_text_output_and_options(cubes, capsys):
+    assert run(str(cubes), "--main", "green", "--k", "3", "--voxel", "0.01") == 0
+    out = capsys.readouterr().out
+    assert "blue (0.0" in out and out.count("  [") == 3 and "approach: [ 0.000,  0.000,  1.000]" in out
+
+
+@pytest.mark.parametrize("main, extra", [("green", []), ("far", [])])
+def test_plot_writes_a_png(cubes, tmp_path, capsys, main, extra):
+    picture = tmp_path / f"{main}.png"
+    assert run(str(cubes), "--main", main, "--plot", str(picture), *extra) == 0
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_two_object_plot_is_the_fig6_style(tmp_path, capsys):
+    path = tmp_path / "two.npz"
+    write_labelled_cloud(path, {"green": box_surface((0.1, 0.1, 0.1), (0, 0, 0), 3000, 1),
+                                "blue": box_surface((0.1, 0.1, 0.1), (0.1, 0, 0), 3000, 2)})
+    from matplotlib.image import imread
+
+    assert run(str(path), "--main", "green", "--plot", str(tmp_path / "fig6.png")) == 0
+    height, width = imread(tmp_path / "fig6.png").shape[:2]
+    assert width > 2 * height  # three panels: near side, histogram, arrows
+
+
+def test_bad_input_raises_cloud_error(cubes, tmp_path):
+    with pytest.raises(CloudError, match="'mug' is not in the clouds"):
+        run(str(cubes), "--main", "mug")
+    with pytest.raises(CloudError, match="not a readable .npz"):
+        run(str(tmp_path / "missing.npz"), "--main", "green")
+    with pytest.raises(CloudError, match="k must be"):
+        run(str(cubes), "--main", "green", "--k", "0")

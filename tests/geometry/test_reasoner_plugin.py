@@ -1,0 +1,111 @@
+"""The grounding plug-in: afford analyze on a scene with point clouds fills the move(object, T) primitives of the
+permitted actions with R and p, approaching from above, or from the side for pushing."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import reasoner.grounding
+from geometry.clouds import read_labelled_cloud, write_labelled_cloud
+from geometry.directions import approach_directions, best_side_approach
+from geometry.example_clouds import SHIPPED, scene1_clouds
+from geometry.shapes import box_surface
+from reasoner.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENE = ROOT / "scenes" / "scene1_clouds.json"
+
+
+@pytest.fixture(scope="module")
+def cup_json():
+    from contextlib import redirect_stdout
+    from io import StringIO
+
+    out = StringIO()
+    with redirect_stdout(out):
+        assert main(["analyze", str(SCENE), "--main", "cup", "--json"]) == 0
+    return {(e["action"], tuple(sorted(e["bindings"].items()))): e for e in json.loads(out.getvalue())["actions"]}
+
+
+def entry(data, action):
+    return next(e for (a, _), e in data.items() if a == action)
+
+
+def test_the_shipped_clouds_are_the_generated_ones():
+    shipped, generated = read_labelled_cloud(SHIPPED), scene1_clouds()
+    assert shipped.keys() == generated.keys()
+    for name in generated:
+        assert np.allclose(shipped[name], generated[name], atol=1e-6)
+
+
+def test_permitted_actions_carry_grounded_moves_and_denied_ones_none(cup_json):
+    push = entry(cup_json, "push")
+    assert push["verdict"] == "permitted" and push["grounding_error"] is None
+    assert [step["text"] for step in push["grounded"]] == [p["text"] for p in push["primitives"]]
+    assert "grounded" not in entry(cup_json, "cut")  # denied: nothing to ground
+
+
+def test_every_move_has_a_rotation_and_the_translation_its_transform_names(cup_json):
+    for e in cup_json.values():
+        for step, primitive in zip(e.get("grounded", ()), e["primitives"]):
+            if primitive["primitive"] != "move":
+                assert step["rotation"] is None
+                continue
+            R, a = np.array(step["rotation"]), np.array(step["approach"])
+            assert np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.isclose(np.linalg.det(R), 1)
+            assert np.allclose(R[:, 2], -a, atol=1e-9)  # the tool's z axis goes into the object
+            t = primitive["transform"]
+            expected = {"object": 0 * a, "approach": t["offset"] * a, "up": t["offset"] * np.array([0, 0, 1.0]),
+                        "push": -t["offset"] * a}[t["direction"]]
+            assert np.allclose(step["translation"], expected, atol=1e-9)
+
+
+def test_grasping_the_cup_comes_from_above_and_pushing_it_from_a_free_side(cup_json):
+    clouds = read_labelled_cloud(SHIPPED)
+    directions = approach_directions(clouds, "cup")
+    grasp = np.array(entry(cup_json, "grasp")["grounded"][0]["approach"])
+    assert np.allclose(grasp, [0, 0, 1])
+    push = np.array(entry(cup_json, "push")["grounded"][0]["approach"])
+    assert abs(push[2]) < np.sin(np.radians(10))  # horizontal
+    # the box is at -x and the red pedestal at +x: the hand comes in, and the cup moves, along y
+    assert abs(push[0]) < 0.2
+    assert not directions.is_forbidden(push) and not directions.is_forbidden(-push)
+
+
+def test_the_table_shows_the_grounded_primitives(capsys):
+    assert main(["analyze", str(SCENE), "--main", "cup"]) == 0
+    out = capsys.readouterr().out
+    assert "grounded primitives" in out
+    assert "move(cup, T[pre_contact]): p = [" in out
+
+
+def test_an_object_without_a_cloud_is_named_and_the_rest_still_grounds(tmp_path, capsys):
+    clouds = scene1_clouds()
+    del clouds["apple"]
+    write_labelled_cloud(tmp_path / "clouds.npz", clouds)
+    scene = json.loads(SCENE.read_text())
+    scene["clouds"] = "clouds.npz"
+    (tmp_path / "scene.json").write_text(json.dumps(scene))
+    assert main(["analyze", str(tmp_path / "scene.json"), "--main", "cup", "--secondary", "apple", "--json"]) == 0
+    by_action = {e["action"]: e for e in json.loads(capsys.readouterr().out)["actions"]}
+    put = by_action["put_on_top"]  # its move(apple, T[above]) has no cloud to go by
+    assert put["verdict"] == "permitted" and put["grounded"] == []
+    assert "apple has no point cloud" in put["grounding_error"]
+    assert by_action["grasp"]["grounding_error"] is None and by_action["grasp"]["grounded"]
+
+
+def test_without_a_grounding_plugin_the_user_is_told(monkeypatch, capsys):
+    monkeypatch.setattr(reasoner.grounding, "find_grounder", lambda: None)
+    assert main(["analyze", str(SCENE), "--main", "cup"]) == 0
+    assert "no grounding plug-in is installed" in capsys.readouterr().out
+
+
+def test_no_side_approach_for_an_object_boxed_in_on_four_sides():
+    clouds = {"main": box_surface((0.06, 0.06, 0.06), (0, 0, 0.03), 3000, 0)}
+    for i, (x, y) in enumerate([(0.065, 0), (-0.065, 0), (0, 0.065), (0, -0.065)]):
+        clouds[f"wall{i}"] = box_surface((0.07 if y else 0.07, 0.07, 0.08), (x, y, 0.04), 3000, i + 1)
+    directions = approach_directions(clouds, "main")
+    assert best_side_approach(directions, np.array([0, 0, 1.0])) is None
+    assert directions.approach is not None and directions.approach[2] > 0.9  # from above it is free
