@@ -1,0 +1,12 @@
+# PCL's own LCCP on a PCD file, for benchmarks/compare_pcl.py (which builds it in /tmp; nothing is built here).
+cmake_minimum_required(VERSION 3.16)
+project(pcl_lccp CXX)
+set(CMAKE_CXX_STANDARD 17)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+find_package(PCL 1.10 REQUIRED COMPONENTS common io octree search kdtree segmentation)
+add_executable(lccp_labels lccp_labels.cpp)
+target_include_directories(lccp_labels PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(lccp_labels PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(lccp_labels ${PCL_LIBRARIES})

@@ -1,0 +1,381 @@
+"""Voxel Cloud Connectivity Segmentation (VCCS supervoxels, Papon et al. 2013) as PCL's SupervoxelClustering does.
+
+The cloud must be in the camera frame (metres, camera at the origin): voxel normals are flipped towards the
+viewpoint (0, 0, 0), as PCL's ``flipNormalTowardsViewpoint`` does, and LCCP's convexity test relies on that.
+
+Parameters (PCL's names and meanings; the defaults are those of PCL's LCCP example,
+``examples/segmentation/example_lccp_segmentation.cpp``, which is the pipeline this project follows):
+
+- ``voxel_resolution`` (0.0075 m): edge of the octree voxels the cloud is binned into. Voxels are adjacent when
+  their keys differ by at most one in each axis (the 26-neighbourhood of ``OctreePointCloudAdjacency``).
+- ``seed_resolution`` (0.03 m): edge of the coarser grid whose occupied cells give one seed each (the voxel
+  nearest the cell's centre); it sets the size of the supervoxels.
+- ``color_importance`` (0.0): weight of the colour distance (Euclidean RGB distance / 255) in the clustering
+  distance. PCL's class default is 0.1; the LCCP example uses 0.0.
+- ``spatial_importance`` (1.0): weight of the spatial distance (metres / ``seed_resolution``). Class default 0.4.
+- ``normal_importance`` (4.0): weight of ``1 - |n1 . n2|``. Class default 1.0.
+
+Behaviour followed from PCL 1.13 (``supervoxel_clustering.hpp``, ``octree_pointcloud_adjacency.hpp``):
+
+- voxel keys are ``floor((p - min) / voxel_resolution)`` with ``min`` the corner of the octree's cube: the
+  cloud's bounding box centred in a cube of a power of two voxels (``getKeyBitSize``); voxels with no neighbour
+  but themselves stay (PCL 1.13 no longer drops them);
+- a voxel's data is the mean of its points (position, colour); its normal is the smallest-eigenvalue eigenvector
+  of the covariance of the voxel centroids listed as: the voxel, then for each neighbour the neighbour and all
+  the neighbour's neighbours (duplicates included, so the weights are ``I + A + A @ A`` with ``A`` the adjacency
+  including self-loops), flipped towards the viewpoint; it is NaN (as PCL's eigen33 makes it) when that
+  neighbourhood is a single point or a line, and such a voxel is never claimed by a supervoxel (PCL's NaN
+  distances compare false), except as a seed;
+- seed cells are the occupied cells of a search octree of ``seed_resolution`` grown point by point over the voxel
+  centroids in octree order (``adoptBoundingBoxToPoint``), taken in that octree's depth-first order;
+- seeds are kept only if more than ``0.05 * pi * (seed_resolution / 2)**2 / voxel_resolution**2`` voxels lie
+  within ``seed_resolution / 2`` of them;
+- ``int(1.8 * seed_resolution / voxel_resolution) - 1`` expansion rounds; in each, every supervoxel offers itself
+  to the neighbours of its voxels, a voxel goes to an offer with a smaller distance than the one it holds
+  (distances are not recomputed when the owner's centroid moves: PCL's "shortcut"), then the centroids are
+  updated (mean position and colour, normalised sum of voxel normals) and empty supervoxels are removed;
+- in the first round the centroids are not yet computed (PCL's helpers start from a zero centroid), so every
+  neighbour of a seed has the same distance for every seed and goes to the first seed, in octree order, that
+  reaches it. That round is replayed exactly.
+
+Deviations (measured against PCL 1.13 by ``benchmarks/compare_pcl.py``: adjusted Rand index 0.9994 to 1.0 of
+the final LCCP labels): the later rounds are vectorised. PCL lets the supervoxels expand in turn; here each round
+is evaluated at once from the ownership at its start, with the turn order replayed to second order (a voxel that
+an earlier supervoxel takes before its holder's turn no longer serves the holder, who may bid for it again), which
+on the clouds tried gives the same supervoxels as a plain sequential replay. Distances are compared in float64
+from float32 data (PCL computes in float32), so exact ties may break differently. ``use_single_camera_transform``
+and supervoxel refinement, both off in PCL's LCCP example, are not implemented; neither are user-supplied normals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.spatial import cKDTree
+
+from reasoner.errors import CloudError
+
+
+@dataclass(frozen=True)
+class SupervoxelParams:
+    """VCCS parameters with PCL's names (see the module docstring); lengths in metres."""
+
+    voxel_resolution: float = 0.0075
+    seed_resolution: float = 0.03
+    color_importance: float = 0.0
+    spatial_importance: float = 1.0
+    normal_importance: float = 4.0
+
+    def __post_init__(self) -> None:
+        for name in ("voxel_resolution", "seed_resolution"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise CloudError(f"supervoxels: {name} must be a positive number of metres, got {value}")
+        if self.seed_resolution < self.voxel_resolution:
+            raise CloudError("supervoxels: seed_resolution must not be smaller than voxel_resolution")
+        for name in ("color_importance", "spatial_importance", "normal_importance"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise CloudError(f"supervoxels: {name} must be a non-negative number, got {value}")
+
+
+@dataclass(frozen=True, eq=False)
+class Supervoxels:
+    """The supervoxels of one cloud, camera frame, metres.
+
+    ``voxel_of_point`` (N,) maps each input point to its voxel (-1: not finite);
+    ``voxel_owner`` (V,) maps each voxel to its supervoxel (-1: not reached by any). Supervoxel ``i`` has
+    ``centroids[i]``, unit ``normals[i]`` (towards the camera), ``colors[i]`` (0-255) and PCL's label
+    ``pcl_labels[i]`` (seed order, from 1). ``adjacency`` (E, 2) lists adjacent supervoxel pairs, i < j.
+    """
+
+    voxel_of_point: np.ndarray
+    voxel_centroids: np.ndarray
+    voxel_normals: np.ndarray
+    voxel_colors: np.ndarray
+    voxel_owner: np.ndarray
+    centroids: np.ndarray
+    normals: np.ndarray
+    colors: np.ndarray
+    pcl_labels: np.ndarray
+    adjacency: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.centroids)
+
+    @property
+    def point_labels(self) -> np.ndarray:
+        """(N,) supervoxel index of each input point, -1 for points in no supervoxel."""
+        owner = np.append(self.voxel_owner, -1)
+        return owner[self.voxel_of_point]
+
+
+def supervoxels(points: np.ndarray, colors: np.ndarray | None = None,
+                params: SupervoxelParams = SupervoxelParams()) -> Supervoxels:
+    """Cluster ``points`` (N, 3, camera frame, metres; NaN rows ignored) and ``colors`` (N, 3, 0-255)."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise CloudError(f"supervoxels: expected an N x 3 array of points, got shape {points.shape}")
+    colors = np.zeros_like(points) if colors is None else np.asarray(colors, dtype=float)
+    if colors.shape != points.shape:
+        raise CloudError(f"supervoxels: colours have shape {colors.shape}, the points {points.shape}")
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.any():
+        raise CloudError("supervoxels: the cloud has no finite point")
+
+    voxel_of_point, centroids, voxel_colors, adjacency, morton_order = _voxelise(points, colors, finite,
+                                                                                 params.voxel_resolution)
+    normals = _voxel_normals(centroids, adjacency)
+    seeds = _seeds(centroids, morton_order, params)
+    owner = _expand(centroids, normals, voxel_colors, adjacency, seeds, params)
+
+    alive, index = np.unique(owner[owner >= 0], return_inverse=True)
+    compact = np.full(len(owner), -1)
+    compact[owner >= 0] = index
+    sv_centroids, sv_colors, sv_normals = _centroids(compact, len(alive), centroids, voxel_colors, normals)
+    return Supervoxels(
+        voxel_of_point=voxel_of_point, voxel_centroids=centroids, voxel_normals=normals, voxel_colors=voxel_colors,
+        voxel_owner=compact, centroids=sv_centroids, normals=sv_normals, colors=sv_colors,
+        pcl_labels=alive + 1, adjacency=_supervoxel_adjacency(compact, adjacency),
+    )
+
+
+def _voxelise(points, colors, finite, resolution):
+    """Bin the finite points into voxels; return voxel of each point, voxel means, colours, and adjacency (CSR)."""
+    valid = np.flatnonzero(finite)
+    corner = _adjacency_octree_corner(points[valid], resolution)
+    keys = np.floor((points[valid] - corner) / resolution).astype(np.int64) + 1  # +1: a margin for the offsets
+    dims = keys.max(axis=0) + 2
+    codes = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    unique, inverse = np.unique(codes, return_inverse=True)
+    count = len(unique)
+    # The 26-neighbourhood plus the voxel itself, as OctreePointCloudAdjacency::computeNeighbors finds it.
+    offsets = np.array([(dx * dims[1] + dy) * dims[2] + dz
+                        for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)])
+    targets = unique[:, None] + offsets[None, :]
+    if dims.prod() <= 20_000_000:  # a dense lookup table is faster than a search, when it fits in memory
+        table = np.full(int(dims.prod()), -1, dtype=np.int32)
+        table[unique] = np.arange(count, dtype=np.int32)
+        position = table[targets]
+        found = position >= 0
+    else:
+        position = np.searchsorted(unique, targets).clip(max=count - 1)
+        found = unique[position] == targets
+    # Row-major order of ``found`` lists each voxel's neighbours in increasing index: the CSR arrays directly.
+    indptr = np.concatenate([[0], np.cumsum(found.sum(axis=1))])
+    adjacency = sparse.csr_matrix((np.ones(int(indptr[-1])), position[found], indptr), shape=(count, count))
+    weights = np.bincount(inverse, minlength=count).astype(float)
+    sums = np.stack([np.bincount(inverse, points[valid, axis], minlength=count) for axis in range(3)], axis=1)
+    color_sums = np.stack([np.bincount(inverse, colors[valid, axis], minlength=count) for axis in range(3)], axis=1)
+    voxel_of_point = np.full(len(points), -1)
+    voxel_of_point[valid] = inverse
+    voxel_keys = np.column_stack([unique // (dims[1] * dims[2]), unique // dims[2] % dims[1], unique % dims[2]])
+    morton_order = np.argsort(_morton(voxel_keys - 1), kind="stable")  # PCL's leaf (and centroid) order
+    return voxel_of_point, sums / weights[:, None], color_sums / weights[:, None], adjacency, morton_order
+
+
+def _voxel_normals(centroids, adjacency):
+    """Unit normal of each voxel from PCL's weighted two-ring neighbourhood, flipped towards the origin."""
+    # Sparse products give every voxel's weighted sums at once (W @ Y = Y + A @ Y + A @ (A @ Y), without forming
+    # A @ A); no library computes this multiset covariance.
+    shifted = centroids - centroids.mean(axis=0)  # centred, for a well-conditioned covariance
+    outer = (shifted[:, :, None] * shifted[:, None, :]).reshape(-1, 9)
+    columns = np.hstack([np.ones((len(shifted), 1)), shifted, outer])
+    once = adjacency @ columns
+    sums = columns + once + adjacency @ once
+    total = sums[:, 0]
+    mean = sums[:, 1:4] / total[:, None]
+    covariance = (sums[:, 4:] / total[:, None]).reshape(-1, 3, 3) - mean[:, :, None] * mean[:, None, :]
+    values, vectors = np.linalg.eigh(covariance)
+    normals = vectors[:, :, 0]
+    # A neighbourhood on one line (or one point) has no plane: PCL's eigen33 then divides zero by zero and the
+    # normal is NaN (checked against PCL 1.13), so no supervoxel ever claims the voxel (NaN distances compare
+    # false) and LCCP never joins it. Real surfaces give ratios above 1e-3, lines below 1e-12.
+    normals[values[:, 1] <= 1e-8 * values[:, 2]] = np.nan
+    flip = np.einsum("ij,ij->i", normals, -centroids) < 0
+    normals[flip] *= -1
+    return np.ascontiguousarray(normals)
+
+
+def _adjacency_octree_corner(points, resolution):
+    """The lower corner of PCL's adjacency octree: the points' bounding box centred in a cube of 2**depth voxels."""
+    epsilon = np.finfo(np.float32).eps
+    low, high = points.min(axis=0), points.max(axis=0)
+    keys = max(int(np.ceil((high - low - epsilon) / resolution).max()), 2)
+    side = 2.0 ** int(np.ceil(np.log2(keys) - epsilon)) * resolution
+    oversize = (side - (high - low)) / 2.0
+    return np.where(oversize > epsilon, low - oversize, low)
+
+
+def _seed_octree_corner(points, resolution):
+    """The lower corner of the search octree PCL grows while adding ``points`` in turn (adoptBoundingBoxToPoint)."""
+    epsilon = np.finfo(np.float32).eps
+    low = points[0] - resolution  # first point: a box of one cell centred on it, then centred in a 2-cell cube
+    side = 2 * resolution
+    high = low + side
+    start = 0
+    while True:
+        outside = ((points[start:] < low) | (points[start:] >= high)).any(axis=1)
+        if not outside.any():
+            return low
+        start += int(np.argmax(outside))
+        point = points[start]
+        while ((point < low) | (point >= high)).any():  # double the cube towards the point until it fits
+            grow_up = point >= high
+            low = np.where(grow_up, low, low - side)
+            side *= 2
+            high = low + side - epsilon
+
+
+def _seeds(centroids, morton_order, params):
+    """Seed voxels in PCL's octree order: the voxel nearest each occupied seed cell's centre, filtered by density."""
+    corner = _seed_octree_corner(centroids[morton_order], params.seed_resolution)
+    cells = np.unique(np.floor((centroids - corner) / params.seed_resolution).astype(np.int64), axis=0)
+    cells = cells[np.argsort(_morton(cells), kind="stable")]
+    tree = cKDTree(centroids)
+    _, nearest = tree.query(corner + (cells + 0.5) * params.seed_resolution)
+    radius = 0.5 * params.seed_resolution
+    min_points = 0.05 * radius * radius * np.pi / params.voxel_resolution**2
+    dense = tree.query_ball_point(centroids[nearest], radius, return_length=True) > min_points
+    seeds = nearest[dense]
+    _, first = np.unique(seeds, return_index=True)  # a voxel nearest to two cells seeds one supervoxel
+    return seeds[np.sort(first)]
+
+
+def _morton(cells):
+    """Depth-first octree order of integer cell keys (x the most significant bit of each level, as PCL's octree)."""
+    code = np.zeros(len(cells), dtype=np.int64)
+    for bit in range(20, -1, -1):
+        for axis in range(3):
+            code = (code << 1) | ((cells[:, axis] >> bit) & 1)
+    return code
+
+
+def _distance(params, centroid, normal, color, points, normals, colors):
+    """PCL's voxelDataDistance between supervoxel centroids and voxels (row-wise)."""
+    total = params.normal_importance * (1.0 - np.abs(np.einsum("ij,ij->i", normal, normals)))
+    if params.spatial_importance:
+        offset = centroid - points
+        total += params.spatial_importance / params.seed_resolution * np.sqrt(np.einsum("ij,ij->i", offset, offset))
+    if params.color_importance:
+        offset = color - colors
+        total += params.color_importance / 255.0 * np.sqrt(np.einsum("ij,ij->i", offset, offset))
+    return total
+
+
+def _pack(normals, centroids, colors):
+    """Normals, positions and colours side by side, so that one gather fetches all three."""
+    return np.ascontiguousarray(np.hstack([normals, centroids, colors]), dtype=np.float32)  # PCL's precision
+
+
+def _pair_distance(params, helpers, voxels, helper, voxel):
+    """PCL's voxelDataDistance between packed supervoxel rows ``helpers[helper]`` and voxel rows ``voxels[voxel]``."""
+    a, b = helpers[helper], voxels[voxel]
+    return _distance(params, a[:, 3:6], a[:, :3], a[:, 6:], b[:, 3:6], b[:, :3], b[:, 6:])
+
+
+def _centroids(owner, count, centroids, colors, normals):
+    """Mean position and colour and normalised normal sum of each supervoxel's voxels (PCL's updateCentroid)."""
+    owned = owner >= 0
+    size = np.bincount(owner[owned], minlength=count).astype(float)
+    size[size == 0] = 1
+    mean = np.stack([np.bincount(owner[owned], centroids[owned, a], minlength=count) for a in range(3)], 1)
+    colour = np.stack([np.bincount(owner[owned], colors[owned, a], minlength=count) for a in range(3)], 1)
+    normal = np.stack([np.bincount(owner[owned], normals[owned, a], minlength=count) for a in range(3)], 1)
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = normal / np.where(length == 0, 1.0, length)  # Eigen leaves a zero vector as it is; NaN stays NaN
+    return mean / size[:, None], colour / size[:, None], normal
+
+
+def _expand(centroids, normals, colors, adjacency, seeds, params):
+    """Grow the supervoxels from ``seeds``; return the owner (seed index) of each voxel, -1 if unreached."""
+    count = len(centroids)
+    owner = np.full(count, -1, dtype=np.int32)
+    distance = np.full(count, np.inf)
+    owner[seeds] = np.arange(len(seeds))
+    indptr, indices = adjacency.indptr, adjacency.indices
+    rounds = int(1.8 * params.seed_resolution / params.voxel_resolution) - 1
+    if rounds < 1:
+        return owner
+    # Round 1, exactly as PCL: the helpers' centroids are still zero, so a voxel's distance is the same for every
+    # helper and it goes to the first helper (in seed order) that reaches it. A seed's own distance is infinite, so
+    # a helper whose seed neighbours an earlier live helper's seed loses it before its turn and stays empty.
+    first = _distance(params, np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), centroids, normals, colors)
+    seed_graph = adjacency[seeds][:, seeds].tocsr()
+    alive = np.ones(len(seeds), dtype=bool)
+    for helper in range(len(seeds)):  # only helpers with adjacent seeds interact; few, so a plain loop
+        earlier = seed_graph.indices[seed_graph.indptr[helper]:seed_graph.indptr[helper + 1]]
+        earlier = earlier[earlier < helper]
+        if len(earlier) and alive[earlier].any():
+            alive[helper] = False
+    live = np.flatnonzero(alive)
+    reach = adjacency[:, seeds[live]].tocoo()
+    claimed = np.full(count, len(seeds))
+    np.minimum.at(claimed, reach.row, live[reach.col])
+    reached = claimed < len(seeds)
+    owner[reached] = claimed[reached]
+    distance[reached] = first[reached]
+    distance[seeds[live]] = np.inf
+    sources, targets = adjacency.nonzero()
+    off_diagonal = sources != targets
+    sources, targets = sources[off_diagonal].astype(np.int32), targets[off_diagonal].astype(np.int32)
+    packed = _pack(normals, centroids, colors)
+    for _ in range(rounds - 1):
+        sv_centroid, sv_color, sv_normal = _centroids(owner, len(seeds), centroids, colors, normals)
+        # Offers go from each voxel to its neighbours held by another helper or by none.
+        source_owner, target_owner = owner[sources], owner[targets]
+        cross = (source_owner >= 0) & (source_owner != target_owner)
+        if not cross.any():
+            break
+        picked = np.flatnonzero(cross)
+        source, voxel = sources[picked], targets[picked]
+        helper, holder = source_owner[picked], target_owner[picked]
+        cost = _pair_distance(params, _pack(sv_normal, sv_centroid, sv_color), packed, helper, voxel)
+        beats = cost < distance[voxel]
+        # PCL lets the helpers expand in turn. A voxel taken by an earlier helper before its holder's turn is no
+        # longer the holder's to expand from; two passes of this rule follow the turn order to second order
+        # (on the clouds tried, the result equals a plain sequential replay).
+        valid = np.ones(len(voxel), dtype=bool)
+        for _ in range(2):
+            early = valid & beats & (holder >= 0) & (helper < holder)
+            taken_early = np.zeros(count, dtype=bool)
+            taken_early[voxel[early]] = True
+            valid = ~taken_early[source]
+        offer = valid & beats
+        voxel, helper, cost = voxel[offer], helper[offer], cost[offer]
+        # The holder of a voxel taken before its turn offers for it again, from its voxels still its own.
+        lost = np.flatnonzero(taken_early)
+        if len(lost):
+            lengths = indptr[lost + 1] - indptr[lost]
+            rows = np.repeat(lost, lengths)
+            columns = indices[np.repeat(indptr[lost] - np.cumsum(lengths) + lengths, lengths)
+                              + np.arange(lengths.sum())]
+            again = (owner[columns] == owner[rows]) & ~taken_early[columns] & (columns != rows)
+            rows = np.unique(rows[again])
+            back = owner[rows]
+            back_cost = _pair_distance(params, _pack(sv_normal, sv_centroid, sv_color), packed, back, rows)
+            keep = back_cost < distance[rows]
+            voxel = np.concatenate([voxel, rows[keep]])
+            helper = np.concatenate([helper, back[keep]])
+            cost = np.concatenate([cost, back_cost[keep]])
+        # The best offer per voxel, ties to the earlier helper (PCL's strict "<" keeps the first).
+        best = np.full(count, np.inf)
+        np.minimum.at(best, voxel, cost)
+        first = cost == best[voxel]
+        winner = np.full(count, len(seeds))
+        np.minimum.at(winner, voxel[first], helper[first])
+        won = np.flatnonzero(winner < len(seeds))
+        owner[won] = winner[won]
+        distance[won] = best[won]
+    return owner
+
+
+def _supervoxel_adjacency(owner, adjacency):
+    """Pairs (i < j) of supervoxels owning adjacent voxels (PCL's getSupervoxelAdjacency)."""
+    sources, targets = adjacency.nonzero()
+    a, b = owner[sources], owner[targets]
+    keep = (a >= 0) & (b >= 0) & (a < b)  # the adjacency is symmetric: each pair once
+    codes = np.unique(a[keep].astype(np.int64) * (owner.max() + 1) + b[keep])
+    return np.column_stack([codes // (owner.max() + 1), codes % (owner.max() + 1)]).astype(int)

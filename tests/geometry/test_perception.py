@@ -1,0 +1,161 @@
+"""The perception pipeline on synthetic frames of known objects: one segment per object, the true graph."""
+
+import json
+
+import numpy as np
+import pytest
+
+from geometry.perception import Perception, perceive, read_observation
+from geometry.synthetic import Camera, known_scenes, look_at, render, write_depth_image
+from reasoner.errors import CloudError
+
+#: Depth noise (m) of a Kinect-like sensor; every test frame set covers the noise-free render and ten draws of it.
+NOISE = 0.002
+SEEDS = (None, *range(10))  # None: the noise-free render
+SCENES = known_scenes()
+#: The default camera (front, 0.7 m back, 0.6 m up) and a second pose, from the front right. The second pose takes
+#: the clean render and five draws, to keep the test time down; ``benchmarks/bench_perception.py --robustness``
+#: runs all ten draws from three poses.
+POSES = {"front": Camera().pose, "right": look_at((0.25, -0.65, 0.6), (0.0, 0.0, 0.02))}
+CASES = [("front", scene, seed) for scene in sorted(SCENES) for seed in SEEDS] \
+    + [("right", scene, seed) for scene in sorted(SCENES) for seed in SEEDS[:6]]
+
+
+def _frame(scene_name: str, seed: int | None, pose: str = "front"):
+    camera = Camera(pose=POSES[pose])
+    if seed is None:
+        return render(SCENES[scene_name].shapes, camera=camera)
+    return render(SCENES[scene_name].shapes, camera=camera, noise=NOISE, seed=seed)
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[f"{p}-{s}-{'clean' if d is None else d}" for p, s, d in CASES])
+def perceived(request):
+    pose, name, seed = request.param
+    scene = SCENES[name]
+    frame = _frame(name, seed, pose)
+    result = perceive(frame.points_camera(), camera_pose=frame.camera.pose, labels=frame.labels.reshape(-1),
+                      label_names=dict(enumerate(frame.names)), name=scene.name)
+    return scene, frame, result
+
+
+def _graph(result: Perception):
+    support = {entry["id"]: entry["on"] for entry in result.scene["objects"] if "on" in entry}
+    touching = {tuple(sorted(pair)) for pair in result.scene["touching"]} | {tuple(sorted(p)) for p in support.items()}
+    return touching, support
+
+
+def test_every_object_is_one_segment_with_iou_at_least_0_9(perceived):
+    scene, frame, result = perceived
+    truth = frame.labels.reshape(-1)
+    assert sorted(result.ids) == sorted(frame.names)  # one segment per object, no fragments
+    for index, name in enumerate(frame.names):
+        mine, true = result.point_labels == result.ids.index(name), truth == index
+        assert (mine & true).sum() / (mine | true).sum() >= 0.9, name
+
+
+def test_touching_graph_and_supports_equal_the_truth(perceived):
+    scene, _, result = perceived
+    touching, support = _graph(result)
+    assert touching == set(scene.touching)
+    assert support == scene.support
+
+
+def test_noise_free_stack_gives_the_base_its_bottom_strip_back():
+    # LCCP (PCL's too) makes the strip where the base meets the table a segment of its own; the table split
+    # after LCCP gives it back, so the clean frame has the two boxes and the table, and the strip is the base's.
+    frame = _frame("stack", None)
+    result = perceive(frame.points_camera(), camera_pose=frame.camera.pose, labels=frame.labels.reshape(-1),
+                      label_names=dict(enumerate(frame.names)))
+    assert sorted(result.ids) == ["base", "table", "top"]
+    strip = (frame.labels.reshape(-1) == frame.names.index("base")) & (frame.points_world()[:, 2] < 0.02)
+    assert strip.sum() > 500
+    assert (result.point_labels[strip] == result.ids.index("base")).mean() > 0.9
+
+
+def test_stacked_boxes_of_one_colour_are_two_segments():
+    scene = SCENES["stack"]
+    assert len({shape.color for shape in scene.shapes}) == 1
+    frame = _frame("stack", 1)
+    result = perceive(frame.points_camera(), camera_pose=frame.camera.pose)
+    assert result.ids == ("table", "segment_1", "segment_2")
+    objects = {entry["id"]: entry for entry in result.scene["objects"]}
+    lower, upper = sorted(["segment_1", "segment_2"], key=lambda i: result.clouds[i][:, 2].mean())
+    assert objects[upper]["on"] == lower and objects[lower]["on"] == "table"
+
+
+def test_scene_is_json_in_the_reasoner_format_and_clouds_are_in_the_world_frame(perceived):
+    scene, frame, result = perceived
+    text = json.dumps(result.scene)
+    assert json.loads(text)["name"] == scene.name
+    assert {entry["id"] for entry in result.scene["objects"]} == set(result.clouds)
+    table = result.clouds["table"]
+    assert abs(np.median(table[:, 2])) < 0.005  # the table top is z = 0 in the world frame
+    assert np.allclose(result.up, [0, 0, 1], atol=0.02)
+
+
+def test_without_camera_pose_everything_is_in_the_camera_frame():
+    scene = SCENES["apart"]
+    frame = render(scene.shapes, noise=NOISE, seed=1)
+    result = perceive(frame.points_camera())
+    valid = np.isfinite(frame.points_camera()).all(axis=1)
+    assert np.isclose(result.clouds["table"][:, 2].min(), frame.points_camera()[valid, 2].min(), atol=0.05)
+    camera_up = frame.camera.pose[:3, :3].T @ [0, 0, 1]
+    assert np.allclose(result.up, camera_up, atol=0.02)
+
+
+def test_depth_image_with_zeros_drops_those_pixels(tmp_path):
+    scene = SCENES["apart"]
+    frame = render(scene.shapes, noise=NOISE, seed=1)
+    write_depth_image(frame, tmp_path / "depth.png", tmp_path / "camera.json")
+    observation = read_observation(tmp_path / "depth.png", intrinsics=tmp_path / "camera.json")
+    assert observation.shape == (480, 640)
+    missing = np.isnan(observation.points).any(axis=1)
+    assert (missing == (frame.depth.reshape(-1) == 0)).all()
+    result = perceive(observation.points)
+    assert (result.point_labels[missing] == -1).all()
+    assert len(result.ids) == 4
+
+
+def test_depth_image_of_zeros_is_a_cloud_error(tmp_path):
+    frame = render(SCENES["apart"].shapes)
+    blank = type(frame)(np.zeros_like(frame.depth), frame.labels, frame.colors, frame.names, frame.camera)
+    write_depth_image(blank, tmp_path / "zeros.png")
+    with pytest.raises(CloudError, match="no valid"):
+        read_observation(tmp_path / "zeros.png")
+
+
+@pytest.mark.parametrize("points, message", [
+    (np.zeros((0, 3)), "empty"),
+    (np.full((100, 3), np.nan), "no finite point"),
+    (np.zeros((10, 2)), "N x 3"),
+])
+def test_bad_clouds_are_cloud_errors(points, message):
+    with pytest.raises(CloudError, match=message):
+        perceive(points)
+
+
+def test_cloud_with_no_plane_is_a_cloud_error():
+    from geometry.synthetic import Camera, Sphere, look_at
+
+    camera = Camera(pose=look_at((0.0, -0.5, 0.3), (0.0, 0.0, 0.1)), width=160, height=120, fx=130, fy=130,
+                    cx=79.5, cy=59.5)
+    frame = render([Sphere("ball", (0.0, 0.0, 0.1), 0.1)], camera=camera, table=None)
+    with pytest.raises(CloudError, match="no table plane"):
+        perceive(frame.points_camera())
+
+
+def test_single_object_on_the_table_is_one_object_on_the_table():
+    from geometry.synthetic import Box
+
+    frame = render([Box("box", (0.0, 0.0, 0.05), (0.14, 0.10, 0.10))], noise=NOISE, seed=1)
+    result = perceive(frame.points_camera(), camera_pose=frame.camera.pose)
+    assert result.scene["objects"] == [{"id": "segment_1", "on": "table"}, {"id": "table"}]
+    assert result.scene["touching"] == []
+
+
+def test_bad_camera_pose_and_labels_are_cloud_errors():
+    points = render(SCENES["apart"].shapes).points_camera()
+    with pytest.raises(CloudError, match="rigid"):
+        perceive(points, camera_pose=np.diag([2.0, 1, 1, 1]))
+    with pytest.raises(CloudError, match="labels"):
+        perceive(points, labels=np.zeros(5, dtype=int))
