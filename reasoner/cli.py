@@ -80,15 +80,16 @@ def _ontology_option(parser: argparse.ArgumentParser) -> None:
 
 
 def run_analyze(args) -> int:
-    """afford analyze: the verdicts as a table, or as JSON with --json."""
+    """afford analyze: the verdicts as a table, or as JSON with --json; grounded primitives for a scene with clouds."""
     from .analysis import analyse
+    from .grounding import ground_analysis
     from .knowledge import load_knowledge_base
     from .scene import read_scene
 
     scene = read_scene(args.scene)
     kb = load_knowledge_base(args.ontology)
     result = analyse(kb, scene, args.main, args.primary, args.secondary)
-    grounded, note = _ground(kb, scene, result)
+    grounded, note = ground_analysis(kb, scene, result)
     if args.json:
         data = result.to_dict()
         for entry, grounding in zip(data["actions"], grounded):
@@ -118,41 +119,23 @@ def run_analyze(args) -> int:
         print(f"\ngrounded primitives (clouds {scene.clouds}; metres, cloud frame; R's columns are the tool axes, "
               "z into the object):")
         for entry, grounding in zip(result.actions, grounded):
-            if grounding is None:
-                continue
-            bindings = ", ".join(f"{r}={o}" for r, o in entry.bindings.items() if r not in ("hand", "main"))
-            print(f"  {entry.action}" + (f" ({bindings})" if bindings else "") + ":")
-            if grounding.error:
-                print(f"    cannot be grounded: {grounding.error}")
-            for step in grounding.steps:
-                if step.rotation is None:
-                    print(f"    {step.index}. {step.text}")
-                else:
-                    rotation = "[" + ", ".join("[" + ", ".join(f"{v:.2f}" for v in row) + "]"
-                                               for row in step.rotation) + "]"
-                    print(f"    {step.index}. {step.text}: p = [{', '.join(f'{v:.3f}' for v in step.translation)}]"
-                          f", R = {rotation}")
+            if grounding is not None:
+                _print_grounding(entry, grounding)
     return 0
 
 
-def _ground(kb, scene, result):
-    """Ground the permitted entries' primitives when the scene has clouds and a grounder is installed: one
-    GroundedEntry or None per entry of ``result``, and a note for the user (or None)."""
-    from .grounding import GroundingRequest, find_grounder
-
-    if scene.clouds is None:
-        return [None] * len(result.actions), None
-    grounder = find_grounder()
-    if grounder is None:
-        return [None] * len(result.actions), ("the scene has point clouds, but no grounding plug-in is installed "
-                                              "(pip install the project with its geometry extra)")
-    permitted = [i for i, entry in enumerate(result.actions) if entry.primitives]
-    requests = [GroundingRequest(result.actions[i].action, kb.action(result.actions[i].action).approach,
-                                 result.actions[i].primitives) for i in permitted]
-    grounded = [None] * len(result.actions)
-    for index, grounding in zip(permitted, grounder(scene.clouds, requests)):
-        grounded[index] = grounding
-    return grounded, None
+def _print_grounding(entry, grounding) -> None:
+    bindings = ", ".join(f"{r}={o}" for r, o in entry.bindings.items() if r not in ("hand", "main"))
+    print(f"  {entry.action}" + (f" ({bindings})" if bindings else "") + ":")
+    if grounding.error:
+        print(f"    cannot be grounded: {grounding.error}")
+    for step in grounding.steps:
+        if step.rotation is None:
+            print(f"    {step.index}. {step.text}")
+            continue
+        rotation = "[" + ", ".join("[" + ", ".join(f"{v:.2f}" for v in row) + "]" for row in step.rotation) + "]"
+        translation = ", ".join(f"{v:.3f}" for v in step.translation)
+        print(f"    {step.index}. {step.text}: p = [{translation}], R = {rotation}")
 
 
 def run_sparql(args) -> int:

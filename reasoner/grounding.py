@@ -61,3 +61,26 @@ def find_grounder():
     for entry_point in sorted(entry_points(group="afford.grounders"), key=lambda e: e.name):
         return entry_point.load()
     return None
+
+
+NO_GROUNDER = ("the scene has point clouds, but no grounding plug-in is installed (pip install the project with "
+               "its geometry extra)")
+
+
+def ground_analysis(kb, scene, analysis) -> tuple[list[GroundedEntry | None], str | None]:
+    """Ground the primitives of an analysis's permitted entries in the scene's clouds: one GroundedEntry per
+    entry (None for entries with nothing to ground, or when the scene has no clouds), and a note for the user
+    when the scene has clouds but no grounder is installed (else None)."""
+    nothing = [None] * len(analysis.actions)
+    if scene.clouds is None:
+        return nothing, None
+    grounder = find_grounder()
+    if grounder is None:
+        return nothing, NO_GROUNDER
+    permitted = [i for i, entry in enumerate(analysis.actions) if entry.primitives]
+    requests = [GroundingRequest(analysis.actions[i].action, kb.action(analysis.actions[i].action).approach,
+                                 analysis.actions[i].primitives) for i in permitted]
+    grounded = list(nothing)
+    for index, grounding in zip(permitted, grounder(scene.clouds, requests)):
+        grounded[index] = grounding
+    return grounded, None

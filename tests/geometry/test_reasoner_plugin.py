@@ -97,7 +97,7 @@ def test_an_object_without_a_cloud_is_named_and_the_rest_still_grounds(tmp_path,
 
 
 def test_without_a_grounding_plugin_the_user_is_told(monkeypatch, capsys):
-    monkeypatch.setattr(reasoner.grounding, "find_grounder", lambda: None)
+    monkeypatch.setattr(reasoner.grounding, "find_grounder", lambda: None)  # as without the geometry extra
     assert main(["analyze", str(SCENE), "--main", "cup"]) == 0
     assert "no grounding plug-in is installed" in capsys.readouterr().out
 
