@@ -24,12 +24,12 @@ from geometry.directions import DEFAULT_K, DEFAULT_RADIUS, Directions, approach_
 from geometry.transforms import matrix_from_approach, unit_vector
 from geometry.voxels import DEFAULT_VOXEL
 from reasoner.errors import CloudError
+from reasoner.grounding import APPROACHES
 
 Vector = tuple[float, float, float]
 Matrix = tuple[Vector, Vector, Vector]
 
 DIRECTIONS = ("object", "approach", "up", "push")
-APPROACHES = ("above", "side")
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from rdflib.namespace import RDF, RDFS, XSD
 
 from .analysis import Analysis, analyse_all
 from .knowledge import KnowledgeBase
-from .scene import Scene, scene_namespace, scene_to_graph
+from .scene import Scene, scene_namespace, scene_node, scene_to_graph
 from .vocabulary import AFF
 
 
@@ -22,30 +22,31 @@ def add_affordances(graph: Graph, kb: KnowledgeBase, scene: Scene, analyses: Ite
     and, when permitted, one aff:BoundStep per movement primitive.
     """
     ns = scene_namespace(scene.name)
-    scene_node = ns["scene"]
+    scene_iri = scene_node(scene.name)
     for analysis in analyses:
         counts: dict[str, int] = {}
         for entry in analysis.actions:
             counts[entry.action] = counts.get(entry.action, 0) + 1
-            node = ns[f"affordance_{analysis.main}_{entry.action}_{counts[entry.action]}"]
+            name = f"affordance/{analysis.main}/{entry.action}/{counts[entry.action]}"
+            node = ns[name]
             graph.add((node, RDF.type, AFF.Affordance))
             graph.add((node, RDFS.label, Literal(f"{entry.label} of {analysis.main}: {entry.verdict}")))
             action = kb.action(entry.action)
             graph.add((node, AFF.ofAction, URIRef(action.iri)))
             graph.add((node, AFF.actionId, Literal(entry.action)))
             graph.add((node, AFF.forMain, ns[analysis.main]))
-            graph.add((node, AFF.affordanceInScene, scene_node))
+            graph.add((node, AFF.affordanceInScene, scene_iri))
             graph.add((node, AFF.hasVerdict, AFF[entry.verdict]))
             for reason in entry.reasons:
                 graph.add((node, AFF.reason, Literal(reason)))
             for role, obj in sorted(entry.bindings.items()):
-                assignment = ns[f"{node.split('#')[-1]}_{role}"]
+                assignment = ns[f"{name}/{role}"]
                 graph.add((assignment, RDF.type, AFF.RoleAssignment))
                 graph.add((assignment, AFF.assignedRole, AFF[role]))
                 graph.add((assignment, AFF.assignedObject, ns[obj]))
                 graph.add((node, AFF.hasRoleAssignment, assignment))
             for primitive in entry.primitives:
-                step = ns[f"{node.split('#')[-1]}_step_{primitive.index}"]
+                step = ns[f"{name}/step/{primitive.index}"]
                 graph.add((step, RDF.type, AFF.BoundStep))
                 graph.add((step, AFF.ofStep, URIRef(action.steps[primitive.index - 1].iri)))
                 graph.add((step, AFF.boundIndex, Literal(primitive.index, datatype=XSD.positiveInteger)))

@@ -147,7 +147,7 @@ def check_selection(scene: Scene, main: str, primary: str | None, secondary: str
     """The selection as {role: object id}; raise SelectionError naming an object the scene lacks or misuses."""
     selection = {"main": main}
     for role, obj in (("main", main), ("primary", primary), ("secondary", secondary)):
-        if obj is None:
+        if obj is None and role != "main":
             continue
         if not isinstance(obj, str) or obj not in scene.ids:
             raise SelectionError(f"{role} {obj!r} is not an object of scene {scene.name!r} "

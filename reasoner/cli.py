@@ -10,7 +10,7 @@ import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from .errors import AffordanceError, QueryError
+from .errors import AffordanceError, OutputError, QueryError
 
 EXIT_BAD_INPUT = 2
 
@@ -108,7 +108,7 @@ def run_analyze(args) -> int:
         print(f"  {describe_subgraph(result.main, result.support, subgraph)}")
     rows = []
     for entry in result.actions:
-        bindings = ", ".join(f"{role}={obj}" for role, obj in entry.bindings.items() if role not in ("hand", "main"))
+        bindings = _other_bindings(entry)
         detail = "; ".join(entry.reasons) if entry.reasons else " -> ".join(p.text for p in entry.primitives)
         rows.append((entry.action, entry.verdict, bindings, detail))
     print()
@@ -124,8 +124,13 @@ def run_analyze(args) -> int:
     return 0
 
 
+def _other_bindings(entry) -> str:
+    """The bindings of an entry other than the hand and the main, as 'role=object, ...'."""
+    return ", ".join(f"{role}={obj}" for role, obj in entry.bindings.items() if role not in ("hand", "main"))
+
+
 def _print_grounding(entry, grounding) -> None:
-    bindings = ", ".join(f"{r}={o}" for r, o in entry.bindings.items() if r not in ("hand", "main"))
+    bindings = _other_bindings(entry)
     print(f"  {entry.action}" + (f" ({bindings})" if bindings else "") + ":")
     if grounding.error:
         print(f"    cannot be grounded: {grounding.error}")
@@ -148,9 +153,13 @@ def run_sparql(args) -> int:
     path = Path(args.query)
     if not path.is_file():
         raise QueryError(f"{path}: no such query file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise QueryError(f"{path}: cannot be read as a text file ({error})") from None
     scene = read_scene(args.scene)
     graph = full_graph(load_knowledge_base(args.ontology), scene)
-    result = run_text(path.read_text(encoding="utf-8"), graph, str(path))
+    result = run_text(text, graph, str(path))
     if result.type == "ASK":
         print("true" if result.askAnswer else "false")
         return 0
@@ -190,7 +199,10 @@ def run_export(args) -> int:
     graph = full_graph(load_knowledge_base(args.ontology), scene)
     text = graph.serialize(format=args.format)
     if args.output:
-        Path(args.output).write_text(text, encoding="utf-8")
+        try:
+            Path(args.output).write_text(text, encoding="utf-8")
+        except OSError as error:
+            raise OutputError(f"{args.output}: cannot be written ({error.strerror})") from None
     else:
         sys.stdout.write(text)
     return 0

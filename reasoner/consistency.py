@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import OntologyError
-from .knowledge import DEFAULT_ONTOLOGY
+from .knowledge import DEFAULT_ONTOLOGY, load_knowledge_base
 
 
 @dataclass(frozen=True)
@@ -32,8 +32,7 @@ def check_consistency(path: str | Path | None = None) -> ConsistencyReport:
     import owlready2  # imported here: only this check needs owlready2 and Java
 
     path = Path(path) if path is not None else DEFAULT_ONTOLOGY
-    if not path.is_file():
-        raise OntologyError(f"{path}: no such ontology file")
+    load_knowledge_base(path, cache=False)  # an OWL file in RDF/XML that defines actions, or OntologyError
     world = owlready2.World()
     try:
         ontology = world.get_ontology(path.resolve().as_uri()).load()

@@ -23,3 +23,7 @@ class QueryError(AffordanceError):
 
 class CloudError(AffordanceError):
     """A point cloud that cannot be used: empty, not finite, too few points, or a name not in the file."""
+
+
+class OutputError(AffordanceError):
+    """A file the command line was asked to write cannot be written."""

@@ -18,6 +18,9 @@ from importlib.metadata import entry_points
 
 Vector = tuple[float, float, float]
 
+# Where the hand comes from (an action's aff:approachFrom), as grounders know it: "above" (the default) or "side".
+APPROACHES = ("above", "side")
+
 
 @dataclass(frozen=True)
 class GroundingRequest:

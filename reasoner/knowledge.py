@@ -16,16 +16,15 @@ from rdflib.namespace import OWL, RDF
 
 from . import queries
 from .errors import OntologyError
+from .grounding import APPROACHES
 from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform
+from .rules import BINDING_KINDS, RELATIVE_KINDS
 from .vocabulary import local_name
 
 DEFAULT_ONTOLOGY = queries.PROJECT_ROOT / "ontology" / "manipulation.owl"
 
-# The binding rules the reasoner implements (reasoner/binding.py); the ontology says which role uses which.
-BINDING_KINDS = {"the_hand", "selected", "enumerated", "support_of", "resting_on", "created_by_action"}
-RELATIVE_KINDS = {"support_of", "resting_on"}
-# Where the hand comes from when primitives are grounded (aff:approachFrom), as geometry/grounding.py knows them.
-APPROACHES = ("above", "side")
+# Two roles the reasoner's interface fixes: the main object is the one selected, the hand the scene's.
+FIXED_KINDS = {"main": "selected", "hand": "the_hand"}
 SYMBOLS = {"T", "N", "A"}
 
 
@@ -60,7 +59,7 @@ def load_knowledge_base(path: str | Path | None = None, cache: bool = True) -> K
     """
     path = Path(path) if path is not None else DEFAULT_ONTOLOGY
     if not path.is_file():
-        raise OntologyError(f"{path}: no such ontology file")
+        raise OntologyError(f"{path}: no such ontology file" if not path.exists() else f"{path}: not a file")
     cache_file = _cache_file(path) if cache else None
     actions = _read_cache(cache_file)
     if actions is not None:
@@ -72,12 +71,16 @@ def load_knowledge_base(path: str | Path | None = None, cache: bool = True) -> K
 
 
 def _cache_file(path: Path) -> Path:
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:32]
+    # keyed by the ontology and by the queries that read it, so that a changed query reads afresh
+    digest = hashlib.sha256(path.read_bytes())
+    for query in sorted(queries.QUERY_DIR.glob("*.rq")):
+        digest.update(query.read_bytes())
+    digest = digest.hexdigest()[:32]
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "affordances"
     return root / f"actions-{CACHE_VERSION}-{digest}.json"
 
 
-CACHE_VERSION = 3  # raise when ActionDefinition changes shape
+CACHE_VERSION = 4  # raise when ActionDefinition changes shape
 
 
 def _read_cache(cache_file: Path | None) -> tuple[ActionDefinition, ...] | None:
@@ -117,6 +120,8 @@ def parse_ontology(path: Path) -> Graph:
     graph = Graph()
     try:
         graph.parse(path, format="xml")
+    except OSError as error:
+        raise OntologyError(f"{path}: cannot be read ({error.strerror})") from None
     except (SAXParseException, ValueError, TypeError, AttributeError, UnicodeDecodeError) as error:
         message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise OntologyError(f"{path}: not an OWL ontology in RDF/XML ({message})") from None
@@ -128,24 +133,24 @@ def parse_ontology(path: Path) -> Graph:
 def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
     """Read every action's three layers and role bindings with the shipped queries, and check them."""
     rows = _event_chains(graph, source)
-    topologies = _topologies(graph)
+    topologies = _topologies(graph, source)
     steps = _primitive_steps(graph, source)
     defaults, overrides = _role_bindings(graph, source)
-    actions = []
-    seen = set()
+    results = defaultdict(list)
     for result in queries.run("actions", graph):
-        action_id = local_name(result.action)
-        if action_id in seen:  # an action under two categories: the first (sorted) category is kept
-            continue
-        seen.add(action_id)
-        if result.approachFrom is not None and str(result.approachFrom) not in APPROACHES:
-            raise OntologyError(f"{source}: action {action_id} approaches from {str(result.approachFrom)!r}; the "
-                                f"grounding knows {', '.join(APPROACHES)}")
+        results[local_name(result.action)].append(result)
+    actions = []
+    for action_id, found in results.items():
+        result = found[0]  # an action under two categories keeps the first (sorted) one
+        approaches = {str(r.approachFrom) for r in found if r.approachFrom is not None}
+        if len(approaches) > 1 or not approaches <= set(APPROACHES):
+            raise OntologyError(f"{source}: action {action_id} approaches from {', '.join(sorted(approaches))}; give "
+                                f"one of {', '.join(APPROACHES)}")
         if action_id not in topologies:
             raise OntologyError(f"{source}: action {action_id} permits no topology (layer 2 missing)")
         if action_id not in steps:
             raise OntologyError(f"{source}: action {action_id} has no movement primitives (layer 3 missing)")
-        action_rows = rows[action_id]
+        action_rows = rows.get(action_id, ())
         if not action_rows:
             raise OntologyError(f"{source}: action {action_id}: its event chain has no rows with cells (layer 1)")
         bindings = _bindings_for(action_id, action_rows, steps[action_id], defaults, overrides, source)
@@ -161,25 +166,42 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
             bindings=bindings,
             knowledge=str(result.knowledge) if result.knowledge is not None else None,
             iri=str(result.action),
-            approach=str(result.approachFrom) if result.approachFrom is not None else "above",
+            approach=approaches.pop() if approaches else "above",
         ))
     if not actions:
         raise OntologyError(f"{source}: the ontology defines no actions (no class under aff:Action has an event chain)")
     return tuple(sorted(actions, key=lambda action: action.id))
 
 
+def _number(value, kind, what: str, source: str):
+    """``value`` (an RDF literal or None) as an int or float; raise OntologyError naming ``what`` otherwise."""
+    try:
+        if value is None:
+            raise ValueError
+        return kind(value)
+    except (ValueError, TypeError):
+        raise OntologyError(f"{source}: {what} must be a number, got {value!r}") from None
+
+
 def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, ...]]:
     cells: dict[str, dict[str, dict]] = defaultdict(dict)
     for result in queries.run("event_chains", graph):
         action_id = local_name(result.action)
+        row_name = local_name(result.row)
+        if result.firstRole is None or result.secondRole is None:
+            raise OntologyError(f"{source}: action {action_id}, row {row_name}: a row needs a firstRole and a "
+                                "secondRole")
         row = cells[action_id].setdefault(str(result.row), {
             "roles": (local_name(result.firstRole), local_name(result.secondRole)), "cells": {}})
-        symbol = str(result.symbol)
+        if result.cell is None:
+            raise OntologyError(f"{source}: action {action_id}, row {row_name} has no cells")
+        symbol = str(result.symbol) if result.symbol is not None else None
         if symbol not in SYMBOLS:
-            raise OntologyError(f"{source}: action {action_id} has a cell '{symbol}', not T, N or A")
-        keyframe = int(result.keyframe)
+            raise OntologyError(f"{source}: action {action_id}, row {row_name} has a cell whose relation is "
+                                f"{symbol!r}, not T, N or A")
+        keyframe = _number(result.keyframe, int, f"the keyframe of a cell of {action_id}, row {row_name}", source)
         if keyframe in row["cells"]:
-            raise OntologyError(f"{source}: action {action_id} has two cells at keyframe {keyframe} in one row")
+            raise OntologyError(f"{source}: action {action_id}, row {row_name} has two cells at keyframe {keyframe}")
         row["cells"][keyframe] = symbol
     chains = {}
     for action_id, action_rows in cells.items():
@@ -193,27 +215,33 @@ def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, .
         if len({len(row.relations) for row in built}) != 1:
             raise OntologyError(f"{source}: action {action_id}: the rows of its event chain differ in length")
         chains[action_id] = tuple(sorted(built, key=lambda row: (row.first, row.second)))
-    return defaultdict(tuple, chains)
+    return chains
 
 
-def _topologies(graph: Graph) -> dict[str, set[int]]:
+def _topologies(graph: Graph, source: str) -> dict[str, set[int]]:
     permitted: dict[str, set[int]] = defaultdict(set)
     for result in queries.run("topologies", graph):
-        permitted[local_name(result.action)].add(int(result.number))
+        action_id = local_name(result.action)
+        permitted[action_id].add(_number(result.number, int, f"the topologyNumber of {local_name(result.topology)} "
+                                         f"(permitted by {action_id})", source))
     return permitted
 
 
 def _primitive_steps(graph: Graph, source: str) -> dict[str, tuple[PrimitiveStep, ...]]:
     steps: dict[str, list[PrimitiveStep]] = defaultdict(list)
     for result in queries.run("primitives", graph):
+        action_id, step_name = local_name(result.action), local_name(result.step)
+        if result.command is None:
+            raise OntologyError(f"{source}: action {action_id}, step {step_name} names no primitive with a command")
         transform = None
         if result.transform is not None:
-            if result.direction is None or result.offset is None:
-                raise OntologyError(f"{source}: transform {local_name(result.transform)} lacks offsetDirection "
-                                    "or offsetMetres")
-            transform = Transform(local_name(result.transform), str(result.direction), float(result.offset))
-        steps[local_name(result.action)].append(PrimitiveStep(
-            int(result.stepIndex), str(result.command),
+            if result.direction is None:
+                raise OntologyError(f"{source}: transform {local_name(result.transform)} lacks offsetDirection")
+            transform = Transform(local_name(result.transform), str(result.direction),
+                                  _number(result.offset, float, f"offsetMetres of {local_name(result.transform)}",
+                                          source))
+        steps[action_id].append(PrimitiveStep(
+            _number(result.stepIndex, int, f"the stepIndex of {step_name}", source), str(result.command),
             local_name(result.role) if result.role is not None else None, transform, str(result.step)))
     for action_id, action_steps in steps.items():
         indices = [step.index for step in action_steps]
@@ -231,14 +259,19 @@ def _role_bindings(graph: Graph, source: str):
                               local_name(result.relativeTo) if result.relativeTo is not None else None)
         if binding.kind not in BINDING_KINDS:
             raise OntologyError(f"{source}: role {binding.role} has binding kind {binding.kind}, which the reasoner "
-                                f"does not know (known: {', '.join(sorted(BINDING_KINDS))})")
+                                f"does not know (known: {', '.join(BINDING_KINDS)})")
         if (binding.kind in RELATIVE_KINDS) != (binding.relative_to is not None):
             raise OntologyError(f"{source}: a {binding.kind} binding of role {binding.role} "
                                 + ("needs relativeTo" if binding.kind in RELATIVE_KINDS else "takes no relativeTo"))
-        if result.action is None:
-            defaults[binding.role] = binding
-        else:
-            overrides[local_name(result.action)][binding.role] = binding
+        where = defaults if result.action is None else overrides[local_name(result.action)]
+        if binding.role in where and where[binding.role] != binding:
+            owner = "" if result.action is None else f"action {local_name(result.action)}: "
+            raise OntologyError(f"{source}: {owner}role {binding.role} has two different bindings; give one")
+        where[binding.role] = binding
+    for role, kind in FIXED_KINDS.items():
+        if role in defaults and defaults[role].kind != kind:
+            raise OntologyError(f"{source}: role {role} must be bound by {kind} (the reasoner takes the main from "
+                                "the selection and the hand from the scene)")
     return defaults, overrides
 
 

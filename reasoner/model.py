@@ -69,7 +69,3 @@ class ActionDefinition:
     def roles(self) -> tuple[str, ...]:
         """The roles in the order they are bound: every derived role after the role it derives from."""
         return tuple(binding.role for binding in self.bindings)
-
-    def binding(self, role: str) -> RoleBinding:
-        """The binding rule of one of this action's roles."""
-        return next(binding for binding in self.bindings if binding.role == role)

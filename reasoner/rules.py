@@ -18,7 +18,14 @@ from .facts import SceneFacts, Subgraph
 from .model import ActionDefinition, RoleBinding
 
 PERMITTED, DENIED, NEEDS_KNOWLEDGE = "permitted", "denied", "needs_knowledge"
-INDEPENDENT_KINDS = ("the_hand", "selected", "enumerated")
+
+# The binding kinds (aff:BindingKind) the rules implement, with the order they are bound in: the hand and the given
+# selection first, then what derives from them, then what is tried over the scene, so that every enumerated
+# candidate is checked against all the roles bound before it.
+BINDING_KINDS = {"the_hand": 0, "selected": 1, "created_by_action": 1, "support_of": 2, "resting_on": 3,
+                 "enumerated": 4}
+RELATIVE_KINDS = ("support_of", "resting_on")  # derived from the role named by aff:relativeTo
+INDEPENDENT_KINDS = ("the_hand", "selected", "enumerated")  # must be objects of their own
 
 
 class Evaluation(NamedTuple):
@@ -34,7 +41,7 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     """Every verdict on ``action`` for the selection (``main`` and optionally ``primary``, ``secondary``): one per
     binding of its enumerated roles, or a single denial when no object can fill one of them.
 
-    Roles are bound one after the other (see binding_order); the precondition cells and the distinctness of two
+    Roles are bound one after the other (in the order of BINDING_KINDS); the precondition cells and the distinctness of two
     roles are checked as soon as both are bound, so the work shared by many candidates is done once.
     """
     plan = _plan(action, frozenset(selection))
@@ -68,12 +75,6 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     return results
 
 
-# Bind the hand and the given selection first, then what derives from them, then what is tried over the
-# scene, so that every enumerated candidate is checked against all the roles bound before it.
-_PRIORITY = {"the_hand": 0, "selected": 1, "created_by_action": 1, "support_of": 2, "resting_on": 3,
-             "enumerated": 4}
-
-
 @dataclass(frozen=True)
 class _Plan:
     """How to judge an action for a selection that gives certain roles: the order in which its roles are bound
@@ -88,18 +89,13 @@ class _Plan:
 _NO_CHECKS = ((), ())
 
 
-def binding_order(action: ActionDefinition, given: frozenset[str]) -> tuple[RoleBinding, ...]:
-    """The action's role bindings in binding order, for a selection that gives the roles in ``given``."""
-    return _plan(action, given).order
-
-
 @lru_cache(maxsize=1024)
 def _plan(action: ActionDefinition, given: frozenset[str]) -> _Plan:
     def kind(binding: RoleBinding) -> str:
         return "enumerated" if binding.kind == "selected" and binding.role not in given else binding.kind
 
     placed: list[RoleBinding] = []
-    waiting = sorted(action.bindings, key=lambda b: (_PRIORITY[kind(b)], b.role))
+    waiting = sorted(action.bindings, key=lambda b: (BINDING_KINDS[kind(b)], b.role))
     while waiting:  # action.bindings is acyclic (checked when the ontology is read), so this ends
         ready = next(b for b in waiting if b.relative_to is None or b.relative_to in {p.role for p in placed})
         placed.append(ready)

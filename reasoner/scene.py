@@ -90,13 +90,12 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
     hands = [obj.id for obj in objects if obj.hand]
     if len(hands) > 1:
         raise SceneError(f"{source}: a scene has one hand, but {', '.join(hands)} are all marked as hand")
-    if not hands:
-        if HAND_ID in ids:
-            raise SceneError(f"{source}: object id {HAND_ID!r} is kept for the robot's hand: mark that object "
-                             '"hand": true or rename it')
-        objects.append(SceneObject(HAND_ID, "robot hand", hand=True, comment=ADDED_HAND_COMMENT))
-        ids.append(HAND_ID)
-    known = set(ids)
+    if len(objects) == len(hands):
+        raise SceneError(f"{source}: the scene has no object besides the hand")
+    if not hands and HAND_ID in ids:
+        raise SceneError(f"{source}: object id {HAND_ID!r} is kept for the robot's hand: mark that object "
+                         '"hand": true or rename it')
+    known = set(ids)  # the robot's hand, added below when the scene names none, is no object to refer to
     for obj in objects:
         if obj.on is None:
             continue
@@ -106,6 +105,8 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
             raise SceneError(f"{source}: object {obj.id!r} rests on itself")
         if obj.hand:
             raise SceneError(f"{source}: the hand {obj.id!r} cannot rest on an object")
+        if obj.on in hands:
+            raise SceneError(f"{source}: object {obj.id!r} rests on the hand {obj.on!r}; the hand supports nothing")
     supports = nx.DiGraph((obj.id, obj.on) for obj in objects if obj.on is not None)
     try:
         cycle = nx.find_cycle(supports)
@@ -127,14 +128,18 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
             raise SceneError(f"{source}: touching pair [{a!r}, {b!r}] pairs an object with itself")
         pairs.add(tuple(sorted((a, b))))
     pairs |= {tuple(sorted((obj.id, obj.on))) for obj in objects if obj.on is not None}
+    if not hands:
+        objects.append(SceneObject(HAND_ID, "robot hand", hand=True, comment=ADDED_HAND_COMMENT))
     return Scene(name, tuple(objects), frozenset(pairs), comment, clouds)
 
 
 def read_scene(path: str | Path) -> Scene:
     """Read a scene from a ``.json`` or Turtle (``.ttl``) file; raise SceneError naming what is wrong."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise SceneError(f"{path}: no such scene file")
+    if not path.is_file():
+        raise SceneError(f"{path}: not a file")
     if path.suffix.lower() in (".ttl", ".turtle"):
         graph = Graph()
         try:
@@ -146,6 +151,8 @@ def read_scene(path: str | Path) -> Scene:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (ValueError, UnicodeDecodeError) as error:
         raise SceneError(f"{path}: not valid JSON ({error})") from None
+    except OSError as error:
+        raise SceneError(f"{path}: cannot be read ({error.strerror})") from None
     scene = scene_from_dict(data, str(path), default_name=path.stem)
     if scene.clouds is not None:
         clouds = (path.parent / scene.clouds).resolve()
@@ -159,7 +166,7 @@ def scene_from_dict(data, source: str = "scene", default_name: str = "scene") ->
     """Build a Scene from the JSON form (already parsed), checking every field."""
     if not isinstance(data, dict):
         raise SceneError(f"{source}: a scene must be a JSON object")
-    _check_fields(data, SCENE_FIELDS, f"{source}: the scene", "scene")
+    _check_fields(data, SCENE_FIELDS, f"{source}: the scene", "a scene")
     objects = data.get("objects")
     if not isinstance(objects, list) or not objects:
         raise SceneError(f"{source}: 'objects' must be a non-empty list")
@@ -168,7 +175,7 @@ def scene_from_dict(data, source: str = "scene", default_name: str = "scene") ->
         if not isinstance(item, dict):
             raise SceneError(f"{source}: object {index + 1} is not a JSON object")
         name = item.get("id", f"number {index + 1}")
-        _check_fields(item, OBJECT_FIELDS, f"{source}: object {name!r}", "object")
+        _check_fields(item, OBJECT_FIELDS, f"{source}: object {name!r}", "an object")
         if "id" not in item:
             raise SceneError(f"{source}: object {index + 1} has no 'id'")
         for key in ("label", "on", "comment"):
@@ -191,7 +198,7 @@ def scene_from_dict(data, source: str = "scene", default_name: str = "scene") ->
 def _check_fields(item: dict, allowed: set[str], where: str, kind: str) -> None:
     unknown = sorted(set(item) - allowed)
     if unknown:
-        raise SceneError(f"{where} has field {unknown[0]!r}, which the scene format does not define for an {kind} "
+        raise SceneError(f"{where} has field {unknown[0]!r}, which the scene format does not define for {kind} "
                          f"(fields: {', '.join(sorted(allowed))})")
 
 
@@ -220,9 +227,15 @@ def scene_to_dict(scene: Scene) -> dict:
 
 # ---------------------------------------------------------------- RDF
 
+def scene_node(scene_name: str) -> URIRef:
+    """The IRI of the scene itself: ``urn:affordances:scene:<name>``."""
+    return URIRef(f"urn:affordances:scene:{quote(scene_name, safe='')}")
+
+
 def scene_namespace(scene_name: str) -> Namespace:
-    """The namespace of a scene's individuals: ``urn:affordances:scene:<name>#``."""
-    return Namespace(f"urn:affordances:scene:{quote(scene_name, safe='')}#")
+    """The namespace of a scene's objects, ``<scene IRI>#<object id>``; inferred affordances use
+    ``#affordance/...``, which no object id can spell (ids have no '/')."""
+    return Namespace(f"{scene_node(scene_name)}#")
 
 
 def scene_to_graph(scene: Scene) -> Graph:
@@ -232,16 +245,16 @@ def scene_to_graph(scene: Scene) -> Graph:
     graph = Graph()
     graph.bind("aff", AFF)
     graph.bind("scene", ns)
-    scene_node = ns["scene"]
-    graph.add((scene_node, RDF.type, AFF.Scene))
-    graph.add((scene_node, AFF.sceneName, Literal(scene.name)))
+    scene_iri = scene_node(scene.name)
+    graph.add((scene_iri, RDF.type, AFF.Scene))
+    graph.add((scene_iri, AFF.sceneName, Literal(scene.name)))
     if scene.comment:
-        graph.add((scene_node, RDFS.comment, Literal(scene.comment)))
+        graph.add((scene_iri, RDFS.comment, Literal(scene.comment)))
     for obj in scene.objects:
         node = ns[obj.id]
         graph.add((node, RDF.type, AFF.Hand if obj.hand else AFF.SceneObject))
         graph.add((node, AFF.objectId, Literal(obj.id)))
-        graph.add((node, AFF.inScene, scene_node))
+        graph.add((node, AFF.inScene, scene_iri))
         if obj.label is not None:
             graph.add((node, RDFS.label, Literal(obj.label)))
         if obj.comment is not None:
@@ -266,12 +279,21 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
     if len(scenes) > 1:
         raise SceneError(f"{source}: the file describes {len(scenes)} scenes; give one per file")
     name = default_name
-    for scene_node in scenes:
-        _check_predicates(graph, scene_node, TURTLE_SCENE_PREDICATES, source, "the scene")
-        name = str(graph.value(scene_node, AFF.sceneName) or graph.value(scene_node, RDFS.label) or default_name)
+    for node in scenes:
+        _check_predicates(graph, node, TURTLE_SCENE_PREDICATES, source, "the scene")
+        name = str(graph.value(node, AFF.sceneName) or graph.value(node, RDFS.label) or default_name)
     rows = queries.run("scene_objects", graph)
     if not rows:
         raise SceneError(f"{source}: the file has no aff:SceneObject")
+    typed = {row.object for row in rows}
+    for predicate in (AFF.objectId, AFF.restsOn, AFF.touches, AFF.inScene):
+        for subject in graph.subjects(predicate, None):
+            if subject not in typed:
+                raise SceneError(f"{source}: {_iri_tail(subject)!r} has aff:{_iri_tail(predicate)} but is not typed "
+                                 "aff:SceneObject or aff:Hand")
+    for node in typed:
+        if not isinstance(node, URIRef):
+            raise SceneError(f"{source}: a scene object is a blank node; give each object an IRI")
     ids: dict[URIRef, str] = {}
     for row in rows:
         ids[row.object] = str(row.id) if row.id is not None else _iri_tail(row.object)

@@ -89,6 +89,10 @@ BAD_CALLS = [
     (["analyze", "scenes/scene1.json", "--main", "cup", "--ontology", "none.owl"], "no such ontology file"),
     (["sparql", "scenes/scene1.json", "none.rq"], "no such query file"),
     (["sparql", "scenes/scene1.json", "pyproject.toml"], "not a valid SPARQL query"),
+    (["sparql", "scenes/scene1.json", "scenes/scene1_clouds.npz"], "cannot be read as a text file"),
+    (["export", "scenes/scene1.json", "--format", "turtle", "-o", "/nonexistent/dir/x.ttl"], "cannot be written"),
+    (["check", "--ontology", "scenes/scene1.json"], "not an OWL ontology"),
+    (["analyze", "scenes", "--main", "cup"], "scenes: not a file"),
 ]
 
 
@@ -122,3 +126,21 @@ def test_an_exported_graph_reads_back_as_the_same_scene(tmp_path):
     again, original = read_scene(out), read_scene(SCENES / "scene2.json")
     assert again.name == original.name and again.touching == original.touching
     assert {o.id: o.on for o in again.objects} == {o.id: o.on for o in original.objects}
+
+
+def test_affordances_of_objects_with_similar_ids_stay_apart(tmp_path, capsys):
+    scene = tmp_path / "ids.json"
+    scene.write_text(json.dumps({"objects": [{"id": "table"}, {"id": "box", "on": "table"},
+                                             {"id": "box_scissor", "on": "table"}, {"id": "scene", "on": "table"}]}))
+    query = tmp_path / "q.rq"
+    query.write_text("PREFIX aff: <https://w3id.org/manipulation-affordances/ontology#>\n"
+                     "SELECT ?a (COUNT(?main) AS ?mains) (COUNT(?action) AS ?actions) WHERE { "
+                     "?a a aff:Affordance ; aff:forMain ?main ; aff:actionId ?action } GROUP BY ?a "
+                     "HAVING (COUNT(?main) > 1 || COUNT(?action) > 1)")
+    assert main(["sparql", str(scene), str(query), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["a,mains,actions"]  # no affordance has two mains or actions
+    out = tmp_path / "ids.ttl"
+    assert main(["export", str(scene), "--format", "turtle", "-o", str(out)]) == 0
+    from reasoner.scene import read_scene
+
+    assert set(read_scene(out).ids) == {"table", "box", "box_scissor", "scene", "hand"}

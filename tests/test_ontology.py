@@ -207,6 +207,20 @@ def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
                 if g.value(r, OWL.onProperty) == AFF.permitsTopology], "push permits no topology"),
     (lambda g: g.remove((AFF.push_sec, AFF.hasRow, None)), "push: its event chain has no rows"),
     (lambda g: g.set((AFF.main_default_binding, AFF.bindingKind, AFF.guessed)), "binding kind guessed"),
+    (lambda g: g.remove((AFF.push_hand_main, AFF.secondRole, None)), "row push_hand_main: a row needs a firstRole"),
+    (lambda g: g.remove((AFF.push_hand_main, AFF.hasCell, None)), "row push_hand_main has no cells"),
+    (lambda g: g.remove((AFF.push_hand_main_0, AFF.hasRelation, None)), "relation is None, not T, N or A"),
+    (lambda g: g.set((AFF.push_hand_main_0, AFF.keyframe, Literal("first"))), "keyframe of a cell of push"),
+    (lambda g: g.remove((AFF.topology_2, AFF.topologyNumber, None)), "topologyNumber of topology_2"),
+    (lambda g: g.set((AFF.push_step_1, AFF.stepIndex, Literal("one"))), "stepIndex of push_step_1"),
+    (lambda g: g.set((AFF.pre_contact, AFF.offsetMetres, Literal("far"))), "offsetMetres of pre_contact"),
+    (lambda g: g.remove((AFF.push_step_1, AFF.primitive, None)), "step push_step_1 names no primitive"),
+    (lambda g: g.add((AFF.push, AFF.approachFrom, Literal("below"))), "push approaches from below, side"),
+    (lambda g: g.set((AFF.main_default_binding, AFF.bindingKind, AFF.enumerated)), "main must be bound by selected"),
+    (lambda g: [g.add(t) for t in ((AFF.primary, AFF.defaultBinding, AFF.other_binding),
+                                   (AFF.other_binding, AFF.bindsRole, AFF.primary),
+                                   (AFF.other_binding, AFF.bindingKind, AFF.enumerated))],
+     "role primary has two different bindings"),
 ])
 def test_an_incomplete_action_is_named(tmp_path, edit, message):
     g = Graph()
@@ -216,3 +230,32 @@ def test_an_incomplete_action_is_named(tmp_path, edit, message):
     g.serialize(path, format="xml")
     with pytest.raises(OntologyError, match=message):
         load_knowledge_base(path, cache=False)
+
+
+def test_a_tool_row_binds_an_object_the_hand_holds(tmp_path):
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    # give push a tool row, hand - tool touching throughout, as Protégé would write it
+    row = AFF.push_hand_tool
+    g.add((row, RDF.type, AFF.EventChainRow))
+    g.add((AFF.push_sec, AFF.hasRow, row))
+    g.add((row, AFF.firstRole, AFF.hand))
+    g.add((row, AFF.secondRole, AFF.tool))
+    for keyframe in range(3):
+        cell = AFF[f"push_hand_tool_{keyframe}"]
+        g.add((row, AFF.hasCell, cell))
+        g.add((cell, AFF.keyframe, Literal(keyframe)))
+        g.add((cell, AFF.hasRelation, AFF.touching))
+    path = tmp_path / "tool.owl"
+    g.serialize(path, format="xml")
+    kb = load_knowledge_base(path, cache=False)
+    from reasoner.scene import SceneObject, make_scene
+
+    empty_hand = build_scene({"table": None, "cup": "table"})
+    entry = analyse(kb, empty_hand, "cup").entries("push")[0]
+    assert entry.verdict == "denied" and "no object in the scene can be the tool" in entry.reasons[0]
+    holding = make_scene("holding", [SceneObject("table"), SceneObject("cup", on="table"),
+                                     SceneObject("gripper", hand=True), SceneObject("stick")],
+                         [("gripper", "stick")])
+    entry = analyse(kb, holding, "cup").entries("push")[0]
+    assert entry.verdict == "permitted" and entry.bindings["tool"] == "stick"

@@ -109,3 +109,12 @@ def test_created_role_is_not_bound_from_the_scene(kb):
     entry = analyse(kb, scene, "orange", primary="board").entries("cut")[0]
     assert entry.verdict == "permitted"
     assert "primary" not in entry.bindings  # cut's primary is the piece it creates, not the selection
+
+
+def test_analyse_without_a_main_is_a_selection_error(kb):
+    import pytest
+
+    from reasoner.errors import SelectionError
+
+    with pytest.raises(SelectionError, match="main None is not an object"):
+        analyse(kb, build_scene({"table": None, "cup": "table"}), None)

@@ -79,6 +79,10 @@ BAD_SCENES = [
     ({"objects": [{"id": "cup"}], "touching": "cup"}, "'touching' must be a list"),
     ({"objects": [{"id": "cup", "on": 3}]}, "'on' must be a string"),
     ({"objects": [{"id": "cup"}], "clouds": "missing.npz"}, "clouds file 'missing.npz' does not exist"),
+    ({"objects": [{"id": "cup"}], "touching": [["hand", "cup"]]}, "names 'hand', which is not an object"),
+    ({"objects": [{"id": "cup", "on": "hand"}]}, "rests on 'hand', which is not an object"),
+    ({"objects": [{"id": "g", "hand": True}, {"id": "cup", "on": "g"}]}, "the hand supports nothing"),
+    ({"objects": [{"id": "g", "hand": True}]}, "no object besides the hand"),
 ]
 
 
@@ -102,6 +106,8 @@ BAD_TURTLE = [
     (":a a aff:SceneObject ; aff:colour 'red' .", "which the scene format does not define"),
     (":a a aff:SceneObject ; aff:restsOn :a .", "rests on itself"),
     (":s1 a aff:Scene . :s2 a aff:Scene . :a a aff:SceneObject .", "describes 2 scenes"),
+    (":a a aff:SceneObject . :b aff:restsOn :a .", "'b' has aff:restsOn but is not typed aff:SceneObject"),
+    (":a a aff:SceneObject . [] a aff:SceneObject ; aff:restsOn :a .", "is a blank node"),
 ]
 
 
@@ -122,3 +128,8 @@ def test_turtle_object_id_defaults_to_the_iri(tmp_path):
 def test_missing_scene_file():
     with pytest.raises(SceneError, match="no such scene file"):
         read_scene("does/not/exist.json")
+
+
+def test_a_directory_is_no_scene_file(tmp_path):
+    with pytest.raises(SceneError, match="not a file"):
+        read_scene(tmp_path)

@@ -87,9 +87,14 @@ def test_names_reach_sparql_only_as_bound_values():
                                                                                              "red_pedestal"]
     hostile = Literal('cup" } UNION { ?m ?p ?s } #')
     assert queries.run("topology", graph, main=hostile) == []
-    for path in (ROOT / "reasoner").glob("*.py"):  # no query text is built from strings in the code
-        source = path.read_text()
-        assert "SELECT ?" not in source and "WHERE {" not in source, path
+    import re
+
+    keywords = re.compile(r"\b(SELECT|ASK|CONSTRUCT|DESCRIBE|PREFIX|FILTER|VALUES|WHERE)\b")
+    for path in (ROOT / "reasoner").glob("*.py"):  # no query text is written in the code: all is in queries/
+        for number, line in enumerate(path.read_text().splitlines(), 1):
+            text = line.split("#")[0]
+            if keywords.search(text) and ('"' in text or "'" in text):
+                assert '"SELECT"' in text or '"ASK"' in text, f"{path.name}:{number}: {line.strip()}"
 
 
 def test_a_query_file_that_does_not_parse_is_a_query_error(tmp_path):
