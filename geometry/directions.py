@@ -19,7 +19,8 @@ The method, per neighbour within ``radius`` of the main object (closest voxel di
    curved one a slope. The selection is every voxel up to the end of the first maximum, found by walking from the
    first bin while the counts still rise, and stopping after at most three bins (three voxels of depth) so that a
    long slope -- a sphere, or a side only partly seen -- keeps to its near cap instead of climbing to its equator.
-3. **Normals, pointing away from the main object.** They are fitted to the selected voxels only, so a contact face's
+3. **Normals, pointing away from the main object** (each object's normals point away from its centroid). They are
+   fitted to the selected voxels only (their ``PATCH_NEIGHBOURS`` nearest selected voxels), so a contact face's
    normals are not bent by the faces meeting it at its edges (the paper notes poor normals at borders and corners,
    Fig. 9a); where the selection is a thin strip that cannot carry a plane, the normal is fitted to the whole object.
 4. **One-camera clouds.** A single camera usually sees neither face of a contact (a sphere resting on a box shows its
@@ -39,10 +40,14 @@ The method, per neighbour within ``radius`` of the main object (closest voxel di
    degrees by which noisy normals and oversegmenting k-means tilt the axes.
 
 **Only what decides the answer is computed.** An object whose points' bounding box is farther than the radius from
-the main object's voxels is checked but neither voxelised nor searched. The nearest-voxel searches are bounded: a
+the main object's voxels is checked but neither voxelised nor searched; one that reaches more than the radius, the
+near-side depth and ``CONTEXT`` voxels past the main object's box (a table) is voxelised only within that margin, on
+its whole cloud's grid, so that its voxels there are the same, and in full only when ``voxels`` is read (a plot).
+The nearest-voxel searches are bounded: a
 distance at least ``NEAR_BINS + 1`` bins past the closest one never decides a near side, so those voxels get ``inf``
 and the first bins are counted alone; a near side's full histogram is measured only when it is read
-(:class:`NearSide`). The answer is the one full searches give (``tests/geometry/test_directions_searches.py``).
+(:class:`NearSide`). The answer is the one full searches and full voxelisations give
+(``tests/geometry/test_directions_searches.py``).
 
 **Best approach (the choice rule).** The hand's ``preferred`` direction (default straight up, +z of the cloud frame) if
 it is free; otherwise the free sample direction nearest to it (largest dot product; the lowest sample index wins a
@@ -68,7 +73,8 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from geometry.transforms import unit_vector
-from geometry.voxels import DEFAULT_VOXEL, Voxels, bounds, kd_tree, plane_fit, voxelise
+from geometry.voxels import (DEFAULT_VOXEL, Voxels, bounds, checked_voxelise, in_box, kd_tree, local_planes,
+                             plane_fit, voxelise_near)
 from reasoner.errors import CloudError
 
 #: Space the hand needs around the main object, metres: neighbours closer than this are considered.
@@ -93,6 +99,9 @@ STRIP = 0.25
 MIN_CLUSTER = 3
 #: Neighbour voxels averaged for the direction towards the neighbour (one-camera case).
 TOWARDS = 8
+#: Voxels of margin, past the radius and the near-side depth, within which a large neighbour's voxels are kept: more
+#: than the plane fits and TOWARDS reach from the voxels within the radius.
+CONTEXT = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,14 +143,24 @@ class NearSide:
 class NeighbourDirections:
     """One neighbour's share of the answer: its forbidden ``axes`` (m, 3; unit vectors from the main object towards
     it, cloud frame), the voxels per cluster ``sizes`` (m,), the closest voxel ``distance`` (metres), the main object's
-    ``near`` side and the neighbour's ``voxels``."""
+    ``near`` side and the neighbour's ``voxels``.
+
+    ``local`` holds the neighbour's voxels that the answer used; for a neighbour much larger than the main object
+    (a table) those are only the ones near it, and ``whole`` voxelises all of it when ``voxels`` is first read.
+    """
 
     object: str
     axes: np.ndarray
     sizes: np.ndarray
     distance: float
     near: NearSide
-    voxels: Voxels
+    local: Voxels = field(repr=False)
+    whole: Callable[[], Voxels] | None = field(default=None, repr=False)
+
+    @cached_property
+    def voxels(self) -> Voxels:
+        """All of the neighbour's voxels (cloud frame, metres)."""
+        return self.local if self.whole is None else self.whole()
 
 
 @dataclass(frozen=True, eq=False)
@@ -248,9 +267,9 @@ def _given(distances: np.ndarray) -> np.ndarray:
     return distances
 
 
-def _measured(voxels: Voxels, points: np.ndarray) -> np.ndarray:
-    """The distance (metres) from each of ``points`` to the nearest of ``voxels``, unbounded."""
-    return voxels.tree.query(points)[0]
+def _measured(voxels: Voxels | Callable[[], Voxels], points: np.ndarray) -> np.ndarray:
+    """The distance (metres) from each of ``points`` to the nearest of ``voxels`` (or of what it returns), unbounded."""
+    return (voxels if isinstance(voxels, Voxels) else voxels()).tree.query(points)[0]
 
 
 def _histogram(distances: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
@@ -272,13 +291,15 @@ def _first_peak(counts: np.ndarray, max_bins: int) -> int:
 def neighbour_directions(name: str, main: Voxels, other: Voxels, *, k: int = DEFAULT_K, seed: int = 0,
                          voxel: float = DEFAULT_VOXEL, distances: np.ndarray | None = None,
                          nearest: np.ndarray | None = None, back: np.ndarray | None = None,
-                         their_near: np.ndarray | None = None) -> NeighbourDirections:
+                         their_near: np.ndarray | None = None,
+                         whole: Callable[[], Voxels] | None = None) -> NeighbourDirections:
     """The forbidden axes that the neighbour ``other`` imposes on ``main`` (steps 2 to 5 of the module docstring).
 
     ``distances``/``nearest`` (per main voxel: metres to, and index of, the nearest voxel of ``other``) are computed
     with a k-d tree unless given, and may be ``inf``/``len(other)`` beyond the first bins (see :func:`near_side`); so
     is the near side of ``other`` (``their_near``, indices of its voxels), from ``back`` (per voxel of ``other``:
-    metres to the nearest main voxel) when that is given.
+    metres to the nearest main voxel) when that is given. ``other`` may hold only the neighbour's voxels near
+    ``main`` (every one within the radius and a margin, see :data:`CONTEXT`); ``whole`` then gives all of them.
     """
     if distances is None or nearest is None:
         distances, nearest = other.tree.query(main.points)
@@ -286,7 +307,7 @@ def neighbour_directions(name: str, main: Voxels, other: Voxels, *, k: int = DEF
         if back is None:
             back, _ = main.tree.query(other.points)
         their_near = near_side(back, voxel).selected
-    near = near_side(distances, voxel, measure=partial(_measured, other, main.points))
+    near = near_side(distances, voxel, measure=partial(_measured, whole or other, main.points))
     index = near.selected
     normals = _near_normals(main, index)
     q = nearest[index]
@@ -308,7 +329,7 @@ def neighbour_directions(name: str, main: Voxels, other: Voxels, *, k: int = DEF
     centres, sizes = _cluster(axes, k, seed)
     for array in (centres, sizes):
         array.setflags(write=False)
-    return NeighbourDirections(name, centres, sizes, float(distances.min()), near, other)
+    return NeighbourDirections(name, centres, sizes, float(distances.min()), near, other, whole)
 
 
 def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: float = DEFAULT_RADIUS,
@@ -323,10 +344,12 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
         raise CloudError(f"main object {main!r} is not in the clouds (objects: {known})")
     preferred = unit_vector(preferred, "preferred direction")
     boxes = {name: bounds(points, name) for name, points in clouds.items()}  # every cloud is checked, near or far
-    mine = voxelise(boxes[main][0], voxel, main)
+    mine = checked_voxelise(boxes[main][0], voxel)
     if len(mine) < k:
         raise CloudError(f"{main}: {len(mine)} voxels of {voxel} m, fewer than k = {k} clusters")
     depth = (NEAR_BINS + 1) * voxel  # distances past the closest one plus this never decide a near side (see near_side)
+    reach = radius + depth + CONTEXT * voxel
+    region = (mine.low - reach, mine.high + reach)  # a neighbour's voxels that can matter lie in here
     neighbours = []
     with _single_thread():
         for name, (points, their_low, their_high) in boxes.items():
@@ -335,7 +358,14 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
             # searched.
             if name == main or _box_gap(mine.low, mine.high, their_low, their_high) > radius + 1e-9:
                 continue
-            theirs = voxelise(points, voxel, name)
+            whole = None
+            if in_box(np.array([their_low, their_high]), *region).all():
+                theirs = checked_voxelise(points, voxel)
+            else:  # a neighbour reaching beyond the region (a table) is voxelised only in it, and in full if asked
+                theirs = voxelise_near(points, their_low, voxel, *region)
+                if theirs is None:
+                    continue
+                whole = lru_cache(maxsize=None)(partial(checked_voxelise, points, voxel))
             distances, nearest = _nearest(theirs, mine.points, radius, depth, voxel)
             if not distances.min() <= radius:
                 continue
@@ -343,7 +373,8 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
             back, _ = _nearest(mine, theirs.points, closest + voxel, depth, voxel)  # a voxel to spare for rounding
             their_near = np.flatnonzero(back < _near_cut(back, voxel, NEAR_BINS))
             neighbours.append(neighbour_directions(name, mine, theirs, k=k, seed=seed, voxel=voxel,
-                                                   distances=distances, nearest=nearest, their_near=their_near))
+                                                   distances=distances, nearest=nearest, their_near=their_near,
+                                                   whole=whole))
         sphere = _sphere(samples)
         axes = np.concatenate([n.axes for n in neighbours]) if neighbours else np.zeros((0, 3))
         forbidden = forbidden_mask(sphere, axes, rim)
@@ -388,17 +419,26 @@ def best_side_approach(directions: Directions, up: np.ndarray, tolerance: float 
 
 
 def _near_normals(voxels: Voxels, index: np.ndarray, patch: np.ndarray | None = None) -> np.ndarray:
-    """Outward unit normals at the voxels ``index``, fitted to the near-side voxels ``patch`` (default: ``index``
-    itself) where those form a patch around them, else to the whole object."""
-    whole = voxels.normals(index)
+    """Unit normals at the voxels ``index``, pointing away from the object's centroid, fitted to the near-side voxels
+    ``patch`` (default: ``index`` itself) where those form a patch around them, else to the whole object."""
     patch = index if patch is None else patch
     if len(patch) < 5:
-        return whole
+        return voxels.normals(index)
     points = voxels.points[patch]
-    normals, values = plane_fit(points, voxels.points[index], kd_tree(points), PATCH_NEIGHBOURS)
-    normals[np.einsum("ij,ij->i", normals, whole) < 0] *= -1
-    strip = values[:, 1] < STRIP * values[:, 2]
-    normals[strip] = whole[strip]
+    normals, values = local_planes(points, PATCH_NEIGHBOURS)  # one fit at every voxel of the patch
+    if patch is not index:
+        row = np.full(len(voxels), -1)
+        row[patch] = np.arange(len(patch))
+        row = row[index]
+        normals, values = normals[row], values[row]
+        outside = np.flatnonzero(row < 0)  # voxels off the patch: fitted to their nearest patch voxels
+        if len(outside):
+            normals[outside], values[outside] = plane_fit(points, voxels.points[index[outside]], kd_tree(points),
+                                                          PATCH_NEIGHBOURS)
+    normals[np.einsum("ij,ij->i", normals, voxels.points[index] - voxels.centroid) < 0] *= -1
+    strip = np.flatnonzero(values[:, 1] < STRIP * values[:, 2])
+    if len(strip):
+        normals[strip] = voxels.normals(index[strip])
     return normals
 
 
@@ -415,7 +455,7 @@ def _cluster(axes: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, np.ndarra
     from sklearn import config_context
     from sklearn.cluster import KMeans
 
-    clusters = min(k, len(np.unique(np.round(axes, 9), axis=0)))
+    clusters = min(k, _distinct(axes))
     if clusters <= 1:
         return np.atleast_2d(unit_vector(axes.mean(axis=0), "cluster axis")), np.array([len(axes)])
     # The fit's own checks repeat ours (finite unit vectors, valid parameters) and cost about a tenth of it.
@@ -425,6 +465,15 @@ def _cluster(axes: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, np.ndarra
     sizes = np.bincount(fitted.labels_, minlength=clusters)
     kept = sizes >= MIN_CLUSTER if (sizes >= MIN_CLUSTER).any() else sizes == sizes.max()
     return centres[kept], sizes[kept]
+
+
+def _distinct(axes: np.ndarray) -> int:
+    """The number of distinct rows of ``axes`` (n, 3) to 9 decimals; sorting them is about four times faster than
+    ``np.unique(..., axis=0)``."""
+    rounded = np.round(axes, 9)
+    rounded = rounded[np.lexsort(rounded.T)]
+    step = rounded[1:] != rounded[:-1]
+    return 1 + int(np.count_nonzero(step[:, 0] | step[:, 1] | step[:, 2]))
 
 
 @lru_cache(maxsize=None)
@@ -468,7 +517,7 @@ def _nearest(voxels: Voxels, points: np.ndarray, radius: float, depth: float,
     distances = np.full(len(points), np.inf)
     index = np.full(len(points), len(voxels))
     reach = radius + depth
-    inside = np.flatnonzero((points >= voxels.low - reach).all(axis=1) & (points <= voxels.high + reach).all(axis=1))
+    inside = np.flatnonzero(in_box(points, voxels.low - reach, voxels.high + reach))
     queries = points[inside]
     first = min(reach, voxel + depth)
     found, which = voxels.tree.query(queries, distance_upper_bound=first)

@@ -2,7 +2,9 @@
 
 Voxelising keeps one point per occupied voxel (the mean of the cloud's points in it, open3d's ``voxel_down_sample``).
 Normals are unit vectors from a principal-component fit to a voxel's nearest voxels, oriented away from the object's
-centroid; they are computed only where asked, because the direction method needs them on the near sides alone.
+centroid; they are computed only where asked, because the direction method needs them on the near sides alone
+(:func:`local_planes` fits every voxel of such a side, :meth:`Voxels.normals` a few voxels of a whole object). A large
+object can be voxelised only in a box (:func:`voxelise_near`), giving the voxels the whole cloud's grid gives there.
 """
 
 from __future__ import annotations
@@ -57,18 +59,61 @@ def bounds(points: np.ndarray, what: str = "cloud") -> tuple[np.ndarray, np.ndar
 
 def voxelise(points: np.ndarray, voxel: float = DEFAULT_VOXEL, what: str = "cloud") -> Voxels:
     """Voxelise one object's ``points`` (N, 3, metres) with cubic voxels of edge ``voxel`` metres."""
-    import open3d as o3d  # imported here: reading a .npz must not need open3d
-
     points, _, _ = bounds(points, what)
     if not (np.isfinite(voxel) and voxel > 0):
         raise CloudError(f"{what}: the voxel size must be a positive number of metres, got {voxel}")
+    return checked_voxelise(points, voxel)
+
+
+def checked_voxelise(points: np.ndarray, voxel: float) -> Voxels:
+    """:func:`voxelise` for ``points`` that :func:`bounds` has already returned and a valid ``voxel``; checking
+    20,000 points again costs about a tenth of voxelising them."""
+    import open3d as o3d  # imported here: reading a .npz must not need open3d
+
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points)).voxel_down_sample(voxel)
     centres = np.asarray(cloud.points).copy()
-    centroid = points.mean(axis=0)
+    centroid = np.array([points[:, axis].mean() for axis in range(3)])  # column by column, see _corners
     low, high = _corners(centres)
     for array in (centres, centroid, low, high):
         array.setflags(write=False)
     return Voxels(centres, centroid, kd_tree(centres), low, high)
+
+
+def voxelise_near(points: np.ndarray, low: np.ndarray, voxel: float, box_low: np.ndarray,
+                  box_high: np.ndarray) -> Voxels | None:
+    """The voxels of :func:`checked_voxelise` (``points`` checked, ``low`` their low corner, metres) whose cells meet
+    the box from ``box_low`` to ``box_high`` (metres), in the order of their cells; ``None`` if there are none. The
+    centroid is still that of all ``points``.
+
+    Each voxel is bit for bit the one open3d gives (its grid starts half a voxel below ``low``; a voxel is the sum of
+    its points in their order divided by their count): open3d cannot voxelise part of a cloud on the whole cloud's
+    grid, and a large neighbour (a table) is needed only near the main object.
+    """
+    origin = low - voxel * 0.5
+    first, last = np.floor((box_low - origin) / voxel), np.floor((box_high - origin) / voxel)
+    cells = np.floor((points - origin) / voxel)
+    keep = in_box(cells, first, last)
+    if not keep.any():
+        return None
+    cells, kept = cells[keep].astype(np.int64), points[keep]
+    extent = np.array([cells[:, axis].max() for axis in range(3)]) + 1
+    _, cell, counts = np.unique((cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2],
+                                return_inverse=True, return_counts=True)
+    centres = np.column_stack([np.bincount(cell, kept[:, axis], len(counts)) for axis in range(3)]) / counts[:, None]
+    centroid = np.array([points[:, axis].mean() for axis in range(3)])
+    corner_low, corner_high = _corners(centres)
+    for array in (centres, centroid, corner_low, corner_high):
+        array.setflags(write=False)
+    return Voxels(centres, centroid, kd_tree(centres), corner_low, corner_high)
+
+
+def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Whether each of ``points`` (n, 3) lies in the box from ``low`` to ``high`` (3,), column by column: numpy's
+    ``all(axis=1)`` over (n, 3) is about ten times slower."""
+    inside = (points[:, 0] >= low[0]) & (points[:, 0] <= high[0])
+    for axis in (1, 2):
+        inside &= (points[:, axis] >= low[axis]) & (points[:, axis] <= high[axis])
+    return inside
 
 
 def kd_tree(points: np.ndarray) -> cKDTree:
@@ -99,3 +144,37 @@ def plane_fit(points: np.ndarray, queries: np.ndarray, tree: cKDTree, neighbours
     around = around - around.mean(axis=1, keepdims=True)
     values, vectors = np.linalg.eigh(np.matmul(around.transpose(0, 2, 1), around) / count)
     return np.ascontiguousarray(vectors[:, :, 0]), values
+
+
+def local_planes(points: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unsigned unit normals (n, 3) and ascending covariance eigenvalues (n, 3, square metres) of the planes fitted to
+    the ``neighbours`` of ``points`` (n, 3, metres) nearest each of them, itself included.
+
+    The neighbour search, covariances and normals are open3d's (C++: ``estimate_covariances`` takes half the time of
+    a scipy k-d tree query and numpy gathering on one core, and ``estimate_normals`` reuses its covariances). The
+    eigenvalues are written out here: with the normal known, the other two are the roots of a quadratic, ten times
+    faster than numpy's ``eigvalsh``, which loops over LAPACK one 3 x 3 matrix at a time. open3d runs one thread here
+    (its TBB pool would take every core): a few hundred fits gain little from a second thread on a shared machine.
+    """
+    import open3d as o3d
+
+    count = min(neighbours, len(points))
+    if count < 3:
+        return np.tile([0.0, 0.0, 1.0], (len(points), 1)), np.zeros((len(points), 3))
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    search = o3d.geometry.KDTreeSearchParamKNN(count)
+    threads = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(1)
+    try:
+        cloud.estimate_covariances(search)
+        cloud.estimate_normals(search)
+    finally:
+        o3d.utility.set_max_threads(threads)
+    normals, covariances = np.array(cloud.normals), np.asarray(cloud.covariances)
+    smallest = np.einsum("ni,nij,nj->n", normals, covariances, normals)
+    diagonal = covariances[:, [0, 1, 2], [0, 1, 2]]
+    pairs = (diagonal[:, 0] * diagonal[:, 1] + diagonal[:, 0] * diagonal[:, 2] + diagonal[:, 1] * diagonal[:, 2]
+             - covariances[:, 0, 1] ** 2 - covariances[:, 0, 2] ** 2 - covariances[:, 1, 2] ** 2)
+    total = diagonal.sum(axis=1) - smallest  # the two larger eigenvalues: this sum and the product below
+    spread = np.sqrt(np.maximum(total**2 - 4 * (pairs - smallest * total), 0.0))
+    return normals, np.column_stack([smallest, (total - spread) / 2, (total + spread) / 2])

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geometry.directions import NEAR_BINS, approach_directions, near_side, neighbour_directions
+from geometry.directions import CONTEXT, NEAR_BINS, approach_directions, near_side, neighbour_directions
 from geometry.shapes import add_noise, box_surface, sphere_surface
-from geometry.voxels import DEFAULT_VOXEL, voxelise
+from geometry.voxels import DEFAULT_VOXEL, in_box, voxelise
 from reasoner.errors import CloudError
 
 WIDTH = 0.005
@@ -91,3 +91,23 @@ def test_objects_beyond_the_radius_are_still_checked():
 def test_the_sphere_sampling_is_shared_and_read_only(answer):
     again = approach_directions(scene(), "main", radius=0.02)
     assert again.sphere is answer.sphere and not answer.sphere.flags.writeable
+
+
+def test_a_large_neighbour_is_voxelised_only_near_the_main_object_with_the_answer_of_all_its_voxels():
+    clouds = {"main": box_surface((0.1, 0.1, 0.1), (0, 0, 0.05), 6000, 1),
+              "table": box_surface((0.8, 0.8, 0.04), (0, 0, -0.02), 20000, 2)}
+    clouds = {name: add_noise(points, 0.0005, index) for index, (name, points) in enumerate(clouds.items())}
+    (table,) = approach_directions(clouds, "main").neighbours
+    mine, full = voxelise(clouds["main"]), voxelise(clouds["table"])
+    kept, every = set(map(tuple, table.local.points)), set(map(tuple, full.points))
+    reach = 0.05 + (NEAR_BINS + 1 + CONTEXT) * DEFAULT_VOXEL
+    near = full.points[in_box(full.points, mine.low - reach, mine.high + reach)]
+    assert len(kept) < len(every) / 2 and kept <= every  # the same voxels, bit for bit, only fewer
+    assert set(map(tuple, near)) <= kept  # every voxel that can matter is there
+    assert np.array_equal(table.voxels.points, full.points) and np.array_equal(table.local.centroid, full.centroid)
+    distances, nearest = full.tree.query(mine.points)
+    back, _ = mine.tree.query(full.points)
+    reference = neighbour_directions("table", mine, full, distances=distances, nearest=nearest, back=back)
+    assert np.array_equal(table.near.selected, reference.near.selected) and table.distance == reference.distance
+    assert np.array_equal(table.sizes, reference.sizes) and np.allclose(table.axes, reference.axes, atol=1e-9)
+    assert np.array_equal(table.near.counts, reference.near.counts)
