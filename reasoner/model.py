@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class EventChainRow:
-    """One row of a semantic event chain: the touching relation (``"T"``, ``"N"`` or ``"A"``) of two roles per keyframe."""
+    """One row of a semantic event chain: the touching relation of two roles (``"T"``, ``"N"``, ``"A"``) per
+    keyframe."""
 
     first: str
     second: str

@@ -41,8 +41,9 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     """Every verdict on ``action`` for the selection (``main`` and optionally ``primary``, ``secondary``): one per
     binding of its enumerated roles, or a single denial when no object can fill one of them.
 
-    Roles are bound one after the other (in the order of BINDING_KINDS); the precondition cells and the distinctness of two
-    roles are checked as soon as both are bound, so the work shared by many candidates is done once.
+    Roles are bound one after the other (in the order of BINDING_KINDS); the precondition cells and the
+    distinctness of two roles are checked as soon as both are bound, so the work shared by many candidates is
+    done once.
     """
     plan = _plan(action, frozenset(selection))
     topology = topology_failures(action, facts, selection["main"])
