@@ -15,14 +15,13 @@ from .errors import AffordanceError, OutputError, QueryError
 EXIT_BAD_INPUT = 2
 
 
-BUILT_IN = ("analyze", "sparql", "export", "table2", "check")
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code (2 for bad input, with a one-line message on stderr)."""
     argv = sys.argv[1:] if argv is None else argv
     # A built-in command needs no plug-in: not loading them keeps numpy, scipy and open3d off the analysis path.
-    parser = build_parser(plugins=not (argv and argv[0] in BUILT_IN))
+    parser = build_parser(plugins=False)
+    if not (argv and argv[0] in parser.commands):
+        parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.run(args)
@@ -72,6 +71,7 @@ def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
 
     for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name) if plugins else ():
         entry_point.load()(sub)
+    parser.commands = sub.choices  # the names of its subcommands
     return parser
 
 

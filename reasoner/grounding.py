@@ -13,7 +13,7 @@ imports the geometry itself: ``geometry/`` registers ``geometry.reasoner_plugin:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from importlib.metadata import entry_points
 
 Vector = tuple[float, float, float]
@@ -47,8 +47,7 @@ class GroundedStep:
 
     def to_dict(self) -> dict:
         """The JSON form."""
-        return {"index": self.index, "text": self.text, "rotation": self.rotation, "translation": self.translation,
-                "approach": self.approach, "position": self.position}
+        return asdict(self)
 
 
 @dataclass(frozen=True)
