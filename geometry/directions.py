@@ -29,8 +29,10 @@ The method, per neighbour within ``radius`` of the main object (closest voxel di
    faces the neighbour, the paper's case, the facing normals are the axes. Otherwise the near side was not seen, and
    each voxel that is at least half a voxel from the neighbour contributes, instead of its normal, the mean
    direction from it to its 8 nearest neighbour voxels (facing voxels still give their normal).
-5. k-means (scikit-learn, ``k`` clusters, default 8, seeded) on those unit vectors; the normalised cluster centres
-   are the neighbour's forbidden axes. A neighbour with fewer distinct vectors than ``k`` gets that many clusters;
+5. k-means (scikit-learn, ``k`` clusters, default 8) on those unit vectors, started from maximin seeds (a seeded
+   random vector, then each time the vector farthest from those chosen: every distinct group of directions gets a
+   seed, however small; see :func:`_maximin_seeds`); the normalised cluster centres are the neighbour's forbidden
+   axes. A neighbour with fewer distinct vectors than ``k`` gets that many clusters;
    a cluster of fewer than three voxels is an outlier (typically one stray voxel at an edge) and is dropped, unless
    every cluster is that small (then the largest stays).
 6. The half-sphere around each axis, and their union over all neighbours, is the forbidden set; its complement is
@@ -66,6 +68,7 @@ and every axis forbids a full half-sphere, so a neighbour taller than the main o
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache, partial
 from typing import Callable, Mapping, Sequence
@@ -230,7 +233,7 @@ def forbidden_mask(directions: np.ndarray, axes: np.ndarray, rim: float) -> np.n
     less a band of ``rim`` degrees at the rim."""
     if len(axes) == 0:
         return np.zeros(len(directions), dtype=bool)
-    return (directions @ axes.T > np.sin(np.radians(rim))).any(axis=1)
+    return (axes @ directions.T).max(axis=0) > np.sin(np.radians(rim))  # (m, S): twice as fast as any() over (S, m)
 
 
 def near_side(distances: np.ndarray, width: float, max_bins: int = NEAR_BINS,
@@ -344,7 +347,7 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
         raise CloudError(f"main object {main!r} is not in the clouds (objects: {known})")
     preferred = unit_vector(preferred, "preferred direction")
     boxes = {name: bounds(points, name) for name, points in clouds.items()}  # every cloud is checked, near or far
-    mine = checked_voxelise(boxes[main][0], voxel)
+    mine = checked_voxelise(*boxes[main][:2], voxel)
     if len(mine) < k:
         raise CloudError(f"{main}: {len(mine)} voxels of {voxel} m, fewer than k = {k} clusters")
     depth = (NEAR_BINS + 1) * voxel  # distances past the closest one plus this never decide a near side (see near_side)
@@ -360,12 +363,12 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
                 continue
             whole = None
             if in_box(np.array([their_low, their_high]), *region).all():
-                theirs = checked_voxelise(points, voxel)
+                theirs = checked_voxelise(points, their_low, voxel)
             else:  # a neighbour reaching beyond the region (a table) is voxelised only in it, and in full if asked
                 theirs = voxelise_near(points, their_low, voxel, *region)
                 if theirs is None:
                     continue
-                whole = lru_cache(maxsize=None)(partial(checked_voxelise, points, voxel))
+                whole = lru_cache(maxsize=None)(partial(checked_voxelise, points, their_low, voxel))
             distances, nearest = _nearest(theirs, mine.points, radius, depth, voxel)
             if not distances.min() <= radius:
                 continue
@@ -455,25 +458,39 @@ def _cluster(axes: np.ndarray, k: int, seed: int) -> tuple[np.ndarray, np.ndarra
     from sklearn import config_context
     from sklearn.cluster import KMeans
 
-    clusters = min(k, _distinct(axes))
-    if clusters <= 1:
+    seeds = _maximin_seeds(axes, k, seed)
+    if len(seeds) == 1:
         return np.atleast_2d(unit_vector(axes.mean(axis=0), "cluster axis")), np.array([len(axes)])
     # The fit's own checks repeat ours (finite unit vectors, valid parameters) and cost about a tenth of it.
     with _single_thread(), config_context(assume_finite=True, skip_parameter_validation=True):
-        fitted = KMeans(n_clusters=clusters, n_init=1, random_state=seed).fit(axes)
+        fitted = KMeans(n_clusters=len(seeds), init=seeds, n_init=1).fit(axes)
     centres = fitted.cluster_centers_ / np.linalg.norm(fitted.cluster_centers_, axis=1, keepdims=True)
-    sizes = np.bincount(fitted.labels_, minlength=clusters)
+    sizes = np.bincount(fitted.labels_, minlength=len(seeds))
     kept = sizes >= MIN_CLUSTER if (sizes >= MIN_CLUSTER).any() else sizes == sizes.max()
     return centres[kept], sizes[kept]
 
 
-def _distinct(axes: np.ndarray) -> int:
-    """The number of distinct rows of ``axes`` (n, 3) to 9 decimals; sorting them is about four times faster than
-    ``np.unique(..., axis=0)``."""
-    rounded = np.round(axes, 9)
-    rounded = rounded[np.lexsort(rounded.T)]
-    step = rounded[1:] != rounded[:-1]
-    return 1 + int(np.count_nonzero(step[:, 0] | step[:, 1] | step[:, 2]))
+#: Vectors closer than this (1 - cosine, about 1.4e-6 radians apart) are one direction to the k-means seeding.
+SAME_DIRECTION = 1e-12
+
+
+def _maximin_seeds(axes: np.ndarray, k: int, seed: int) -> np.ndarray:
+    """Up to ``k`` of the unit vectors ``axes`` (n, 3) to start k-means from (maximin seeding): a seeded random one,
+    then each time the one farthest from all chosen, until ``k`` are chosen or every vector is one of them.
+
+    sklearn's k-means++ seeding costs twice the fit itself on a few hundred vectors (its per-call checks), and maximin
+    seeds every distinct group of directions, however small, so a small contact face is never merged away by an
+    unlucky draw; the groups too small to count are dropped afterwards (MIN_CLUSTER).
+    """
+    chosen = [int(np.random.default_rng(seed).integers(len(axes)))]
+    gap = 1 - axes @ axes[chosen[0]]  # half the squared distance between unit vectors
+    while len(chosen) < k:
+        farthest = int(np.argmax(gap))
+        if gap[farthest] <= SAME_DIRECTION:
+            break
+        chosen.append(farthest)
+        gap = np.minimum(gap, 1 - axes @ axes[farthest])
+    return axes[chosen]
 
 
 @lru_cache(maxsize=None)
@@ -485,11 +502,24 @@ def _threadpools():
     return ThreadpoolController()
 
 
+@contextmanager
 def _single_thread():
-    """A context in which BLAS and OpenMP run one thread. Matrices of a few thousand 3-vectors gain nothing from more
-    threads, and on a loaded machine their waiting for each other costs a lot (the sphere's 10,000 x m product takes
-    ten times longer with two BLAS threads when the other core is busy). Re-entering it inside itself is cheap."""
-    return _threadpools().limit(limits=1)
+    """A context in which BLAS, OpenMP and open3d run one thread. Matrices of a few thousand 3-vectors gain nothing
+    from more threads, and on a loaded machine their waiting for each other costs a lot (the sphere's 10,000 x m
+    product takes ten times longer with two BLAS threads when the other core is busy). Re-entering it inside itself
+    is cheap: open3d's thread count, whose setting costs about 35 microseconds, is then left alone."""
+    import open3d as o3d
+
+    threads = o3d.utility.get_max_threads()
+    with _threadpools().limit(limits=1):
+        if threads == 1:
+            yield
+            return
+        o3d.utility.set_max_threads(1)
+        try:
+            yield
+        finally:
+            o3d.utility.set_max_threads(threads)
 
 
 @lru_cache(maxsize=8)
@@ -517,20 +547,20 @@ def _nearest(voxels: Voxels, points: np.ndarray, radius: float, depth: float,
     distances = np.full(len(points), np.inf)
     index = np.full(len(points), len(voxels))
     reach = radius + depth
-    inside = np.flatnonzero(in_box(points, voxels.low - reach, voxels.high + reach))
-    queries = points[inside]
     first = min(reach, voxel + depth)
-    found, which = voxels.tree.query(queries, distance_upper_bound=first)
+    # A point outside the voxels' box grown by a bound is farther than that bound from every voxel: not queried.
+    near = np.flatnonzero(in_box(points, voxels.low - first, voxels.high + first))
+    found, which = voxels.tree.query(points[near], distance_upper_bound=first)
+    distances[near], index[near] = found, which
     hit = np.isfinite(found)
     if hit.any():
         closest = float(found[hit].min())
         need = closest + depth if closest <= radius else first  # beyond the radius: no neighbour, no further search
     else:
         need = reach
-    if need > first and not hit.all():
-        missed = np.flatnonzero(~hit)
-        found[missed], which[missed] = voxels.tree.query(queries[missed], distance_upper_bound=need)
-    distances[inside], index[inside] = found, which
+    if need > first:
+        missed = np.flatnonzero(in_box(points, voxels.low - need, voxels.high + need) & np.isinf(distances))
+        distances[missed], index[missed] = voxels.tree.query(points[missed], distance_upper_bound=need)
     return distances, index
 
 

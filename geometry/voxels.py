@@ -1,6 +1,7 @@
 """Voxelising an object's cloud and estimating surface normals on it, all in the cloud's frame (metres).
 
-Voxelising keeps one point per occupied voxel (the mean of the cloud's points in it, open3d's ``voxel_down_sample``).
+Voxelising keeps one point per occupied voxel (the mean of the cloud's points in it, as open3d's ``voxel_down_sample``
+gives it).
 Normals are unit vectors from a principal-component fit to a voxel's nearest voxels, oriented away from the object's
 centroid; they are computed only where asked, because the direction method needs them on the near sides alone
 (:func:`local_planes` fits every voxel of such a side, :meth:`Voxels.normals` a few voxels of a whole object). A large
@@ -59,52 +60,80 @@ def bounds(points: np.ndarray, what: str = "cloud") -> tuple[np.ndarray, np.ndar
 
 def voxelise(points: np.ndarray, voxel: float = DEFAULT_VOXEL, what: str = "cloud") -> Voxels:
     """Voxelise one object's ``points`` (N, 3, metres) with cubic voxels of edge ``voxel`` metres."""
-    points, _, _ = bounds(points, what)
+    points, low, _ = bounds(points, what)
     if not (np.isfinite(voxel) and voxel > 0):
         raise CloudError(f"{what}: the voxel size must be a positive number of metres, got {voxel}")
-    return checked_voxelise(points, voxel)
+    return checked_voxelise(points, low, voxel)
 
 
-def checked_voxelise(points: np.ndarray, voxel: float) -> Voxels:
-    """:func:`voxelise` for ``points`` that :func:`bounds` has already returned and a valid ``voxel``; checking
-    20,000 points again costs about a tenth of voxelising them."""
-    import open3d as o3d  # imported here: reading a .npz must not need open3d
+def checked_voxelise(points: np.ndarray, low: np.ndarray, voxel: float) -> Voxels:
+    """:func:`voxelise` for ``points`` and their ``low`` corner that :func:`bounds` has already returned, and a valid
+    ``voxel``; checking 20,000 points again costs about a tenth of voxelising them."""
+    return _voxels(points, points, _cells(points, low, voxel))
 
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points)).voxel_down_sample(voxel)
-    centres = np.asarray(cloud.points).copy()
-    centroid = np.array([points[:, axis].mean() for axis in range(3)])  # column by column, see _corners
+
+def voxelise_near(points: np.ndarray, low: np.ndarray, voxel: float, box_low: np.ndarray,
+                  box_high: np.ndarray) -> Voxels | None:
+    """The voxels of :func:`checked_voxelise` (``points`` checked, ``low`` their low corner, metres) whose cells meet
+    the box from ``box_low`` to ``box_high`` (metres); ``None`` if there are none. The centroid is still that of all
+    ``points``. They are a subsequence of all the cloud's voxels, each bit for bit the same: a large neighbour (a
+    table) is needed only near the main object.
+    """
+    cells = _cells(points, low, voxel)
+    origin = low - voxel * 0.5
+    first = np.maximum(np.floor((box_low - origin) / voxel), 0).astype(np.int64)  # no cell lies below 0
+    keep = in_box(cells, first, np.floor((box_high - origin) / voxel))
+    if not keep.any():
+        return None
+    return _voxels(points, points[keep], cells[keep] - first)
+
+
+def _cells(points: np.ndarray, low: np.ndarray, voxel: float) -> np.ndarray:
+    """The grid cell (n, 3, whole numbers) of each of ``points`` on open3d's grid for a cloud whose low corner is
+    ``low``: it starts half a voxel below it."""
+    return ((points - (low - voxel * 0.5)) / voxel).astype(np.int64)  # truncating is flooring: every offset is > 0
+
+
+def _voxels(points: np.ndarray, kept: np.ndarray, cells: np.ndarray) -> Voxels:
+    """The voxels of ``kept`` (some of ``points``, whose centroid they get) in their ``cells`` (whole numbers >= 0).
+
+    Each voxel is bit for bit the one open3d's ``voxel_down_sample`` gives (the sum of its points in their order
+    divided by their count), and the voxels come in the lexicographic order of their cells (x, then y, then z), so
+    that part of a cloud gives a subsequence of the whole. Written with numpy because open3d cannot voxelise part of
+    a cloud on the whole cloud's grid, and summing on a dense grid with ``np.bincount`` takes half the time of
+    ``voxel_down_sample``'s hash map.
+    """
+    centres = _cell_means(kept, cells)
+    centroid = np.array([points[:, axis].mean() for axis in range(3)])
     low, high = _corners(centres)
     for array in (centres, centroid, low, high):
         array.setflags(write=False)
     return Voxels(centres, centroid, kd_tree(centres), low, high)
 
 
-def voxelise_near(points: np.ndarray, low: np.ndarray, voxel: float, box_low: np.ndarray,
-                  box_high: np.ndarray) -> Voxels | None:
-    """The voxels of :func:`checked_voxelise` (``points`` checked, ``low`` their low corner, metres) whose cells meet
-    the box from ``box_low`` to ``box_high`` (metres), in the order of their cells; ``None`` if there are none. The
-    centroid is still that of all ``points``.
+#: Grid cells per point up to which cell sums are taken on a dense grid; a sparser cloud is grouped by sorting.
+DENSE_CELLS = 64
 
-    Each voxel is bit for bit the one open3d gives (its grid starts half a voxel below ``low``; a voxel is the sum of
-    its points in their order divided by their count): open3d cannot voxelise part of a cloud on the whole cloud's
-    grid, and a large neighbour (a table) is needed only near the main object.
-    """
-    origin = low - voxel * 0.5
-    first, last = np.floor((box_low - origin) / voxel), np.floor((box_high - origin) / voxel)
-    cells = np.floor((points - origin) / voxel)
-    keep = in_box(cells, first, last)
-    if not keep.any():
-        return None
-    cells, kept = cells[keep].astype(np.int64), points[keep]
-    extent = np.array([cells[:, axis].max() for axis in range(3)]) + 1
-    _, cell, counts = np.unique((cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2],
-                                return_inverse=True, return_counts=True)
-    centres = np.column_stack([np.bincount(cell, kept[:, axis], len(counts)) for axis in range(3)]) / counts[:, None]
-    centroid = np.array([points[:, axis].mean() for axis in range(3)])
-    corner_low, corner_high = _corners(centres)
-    for array in (centres, centroid, corner_low, corner_high):
-        array.setflags(write=False)
-    return Voxels(centres, centroid, kd_tree(centres), corner_low, corner_high)
+
+def _cell_means(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The mean (metres) of ``points`` (n, 3) in each distinct cell of ``cells`` (n, 3, whole numbers >= 0), summed
+    in the points' order, in the lexicographic order of the cells."""
+    extent = [int(cells[:, axis].max()) + 1 for axis in range(3)]
+    size = extent[0] * extent[1] * extent[2]  # Python integers: no overflow
+    if size <= DENSE_CELLS * len(points):  # a dense grid: no sort
+        linear = (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]
+        counts = np.bincount(linear, minlength=size)
+        occupied = np.flatnonzero(counts)
+        counts = counts[occupied]
+        sums = [np.bincount(linear, coordinate, size)[occupied] for coordinate in np.ascontiguousarray(points.T)]
+    else:
+        if size < 2**63:
+            _, cell, counts = np.unique((cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2],
+                                        return_inverse=True, return_counts=True)
+        else:  # a cloud kilometres wide in millimetre voxels: rows, not cell numbers
+            _, cell, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+        sums = [np.bincount(cell.ravel(), coordinate, len(counts)) for coordinate in np.ascontiguousarray(points.T)]
+    return np.column_stack(sums) / counts[:, None]
 
 
 def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -151,10 +180,9 @@ def local_planes(points: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.nd
     the ``neighbours`` of ``points`` (n, 3, metres) nearest each of them, itself included.
 
     The neighbour search, covariances and normals are open3d's (C++: ``estimate_covariances`` takes half the time of
-    a scipy k-d tree query and numpy gathering on one core, and ``estimate_normals`` reuses its covariances). The
-    eigenvalues are written out here: with the normal known, the other two are the roots of a quadratic, ten times
-    faster than numpy's ``eigvalsh``, which loops over LAPACK one 3 x 3 matrix at a time. open3d runs one thread here
-    (its TBB pool would take every core): a few hundred fits gain little from a second thread on a shared machine.
+    a scipy k-d tree query and numpy gathering on one core, and ``estimate_normals`` reuses its covariances). open3d
+    runs on the threads its caller allows; the direction method allows one, since a few hundred fits gain little
+    from a second thread on a shared machine.
     """
     import open3d as o3d
 
@@ -163,18 +191,21 @@ def local_planes(points: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.nd
         return np.tile([0.0, 0.0, 1.0], (len(points), 1)), np.zeros((len(points), 3))
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     search = o3d.geometry.KDTreeSearchParamKNN(count)
-    threads = o3d.utility.get_max_threads()
-    o3d.utility.set_max_threads(1)
-    try:
-        cloud.estimate_covariances(search)
-        cloud.estimate_normals(search)
-    finally:
-        o3d.utility.set_max_threads(threads)
-    normals, covariances = np.array(cloud.normals), np.asarray(cloud.covariances)
+    cloud.estimate_covariances(search)
+    cloud.estimate_normals(search)
+    normals = np.array(cloud.normals)
+    return normals, _eigenvalues(normals, np.asarray(cloud.covariances))
+
+
+def _eigenvalues(normals: np.ndarray, covariances: np.ndarray) -> np.ndarray:
+    """Ascending eigenvalues (m, 3) of ``covariances`` (m, 3, 3) whose smallest eigenvalue's unit eigenvectors are
+    ``normals`` (m, 3): with the normal known, the other two are the roots of a quadratic, ten times faster than
+    numpy's ``eigvalsh``, which loops over LAPACK one 3 x 3 matrix at a time."""
     smallest = np.einsum("ni,nij,nj->n", normals, covariances, normals)
     diagonal = covariances[:, [0, 1, 2], [0, 1, 2]]
     pairs = (diagonal[:, 0] * diagonal[:, 1] + diagonal[:, 0] * diagonal[:, 2] + diagonal[:, 1] * diagonal[:, 2]
              - covariances[:, 0, 1] ** 2 - covariances[:, 0, 2] ** 2 - covariances[:, 1, 2] ** 2)
     total = diagonal.sum(axis=1) - smallest  # the two larger eigenvalues: this sum and the product below
     spread = np.sqrt(np.maximum(total**2 - 4 * (pairs - smallest * total), 0.0))
-    return normals, np.column_stack([smallest, (total - spread) / 2, (total + spread) / 2])
+    return np.column_stack([smallest, (total - spread) / 2, (total + spread) / 2])
+

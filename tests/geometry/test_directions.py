@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from geometry.directions import approach_directions, forbidden_mask
+from geometry.directions import _cluster, _maximin_seeds, _single_thread, approach_directions, forbidden_mask
 from geometry.shapes import add_noise, box_surface, cylinder_surface, sphere_surface, visible_from
 from reasoner.errors import CloudError
 
@@ -146,3 +148,51 @@ def test_main_not_in_the_clouds_is_a_cloud_error():
 def test_bad_parameters_are_cloud_errors(option):
     with pytest.raises(CloudError):
         approach_directions(two_cubes(), "green", **option)
+
+
+def directions_around(direction: tuple[float, float, float], count: int, spread: float, seed: int) -> np.ndarray:
+    """``count`` unit vectors scattered about ``direction`` (``spread``: standard deviation per coordinate)."""
+    vectors = np.array(direction) + np.random.default_rng(seed).normal(0.0, spread, (count, 3))
+    return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_a_small_group_of_normals_keeps_its_own_axis_whatever_the_seed(seed):
+    """Maximin seeding gives every distinct group of directions a seed: four voxels facing down beside two large
+    faces still make a forbidden axis of their own (a small contact face is not merged into a large one)."""
+    normals = np.concatenate([directions_around((1, 0, 0), 300, 0.03, 1), directions_around((0, 1, 0), 300, 0.03, 2),
+                              directions_around((0, 0, -1), 4, 0.03, 3)])
+    axes, sizes = _cluster(normals, 3, seed)
+    assert len(axes) == 3 and (axes @ np.array([0, 0, -1.0]) > 0.99).sum() == 1
+    assert sorted(sizes) == [4, 300, 300]
+
+
+def test_fewer_distinct_normals_than_k_give_that_many_clusters_without_warnings():
+    normals = np.repeat(np.eye(3), 10, axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # scikit-learn warns when asked for more clusters than distinct points
+        axes, sizes = _cluster(normals, 8, 0)
+    assert sorted(map(tuple, np.round(axes, 12))) == sorted(map(tuple, np.eye(3))) and list(sizes) == [10, 10, 10]
+    assert len(_maximin_seeds(normals, 8, 0)) == 3
+
+
+def test_maximin_seeds_depend_on_the_seed_only_through_the_first_vector():
+    normals = directions_around((0, 0, 1), 200, 0.5, 4)
+    assert np.array_equal(_maximin_seeds(normals, 8, 5), _maximin_seeds(normals, 8, 5))
+    for seed in range(5):
+        seeds = _maximin_seeds(normals, 8, seed)
+        assert len(seeds) == 8 and len(set(map(tuple, seeds))) == 8
+
+
+def test_the_computation_runs_open3d_on_one_thread_and_restores_its_thread_count():
+    import open3d as o3d
+
+    before = o3d.utility.get_max_threads()
+    with _single_thread():
+        assert o3d.utility.get_max_threads() == 1
+        with _single_thread():
+            assert o3d.utility.get_max_threads() == 1
+        assert o3d.utility.get_max_threads() == 1
+    assert o3d.utility.get_max_threads() == before
+    approach_directions(two_cubes(), "green")
+    assert o3d.utility.get_max_threads() == before
