@@ -30,9 +30,9 @@ The method, per neighbour within ``radius`` of the main object (closest voxel di
    each voxel that is at least half a voxel from the neighbour contributes, instead of its normal, the mean
    direction from it to its 8 nearest neighbour voxels (facing voxels still give their normal).
 5. k-means (scikit-learn, ``k`` clusters, default 8) on those unit vectors, started from maximin seeds (a seeded
-   random vector, then each time the vector farthest from those chosen: every distinct group of directions gets a
-   seed, however small; see :func:`_maximin_seeds`); the normalised cluster centres are the neighbour's forbidden
-   axes. A neighbour with fewer distinct vectors than ``k`` gets that many clusters;
+   random vector, then each time the vector farthest from those chosen, so that a small group of directions far from
+   the others gets a seed of its own; see :func:`_maximin_seeds`); the normalised cluster centres are the forbidden
+   axes of the neighbour. A neighbour with fewer distinct vectors than ``k`` gets that many clusters;
    a cluster of fewer than three voxels is an outlier (typically one stray voxel at an edge) and is dropped, unless
    every cluster is that small (then the largest stays).
 6. The half-sphere around each axis, and their union over all neighbours, is the forbidden set; its complement is
@@ -478,9 +478,10 @@ def _maximin_seeds(axes: np.ndarray, k: int, seed: int) -> np.ndarray:
     """Up to ``k`` of the unit vectors ``axes`` (n, 3) to start k-means from (maximin seeding): a seeded random one,
     then each time the one farthest from all chosen, until ``k`` are chosen or every vector is one of them.
 
-    sklearn's k-means++ seeding costs twice the fit itself on a few hundred vectors (its per-call checks), and maximin
-    seeds every distinct group of directions, however small, so a small contact face is never merged away by an
-    unlucky draw; the groups too small to count are dropped afterwards (MIN_CLUSTER).
+    sklearn's k-means++ seeding costs twice the fit itself on a few hundred vectors (its per-call checks); maximin
+    seeds the most distinct directions first, so a small group of normals far from the others (a small contact face)
+    gets a seed of its own instead of depending on a random draw, and groups too small to count are dropped after
+    the fit (MIN_CLUSTER).
     """
     chosen = [int(np.random.default_rng(seed).integers(len(axes)))]
     gap = 1 - axes @ axes[chosen[0]]  # half the squared distance between unit vectors
