@@ -76,8 +76,8 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from geometry.transforms import unit_vector
-from geometry.voxels import (DEFAULT_VOXEL, Voxels, bounds, checked_voxelise, in_box, kd_tree, local_planes,
-                             plane_fit, voxelise_near)
+from geometry.voxels import (DEFAULT_VOXEL, Voxels, bounds, check_grid, checked_voxelise, in_box, kd_tree,
+                             local_planes, plane_fit, voxelise_near)
 from reasoner.errors import CloudError
 
 #: Space the hand needs around the main object, metres: neighbours closer than this are considered.
@@ -347,6 +347,8 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
         raise CloudError(f"main object {main!r} is not in the clouds (objects: {known})")
     preferred = unit_vector(preferred, "preferred direction")
     boxes = {name: bounds(points, name) for name, points in clouds.items()}  # every cloud is checked, near or far
+    for name, (_, low, high) in boxes.items():
+        check_grid(low, high, voxel, name)
     mine = checked_voxelise(*boxes[main][:2], voxel)
     if len(mine) < k:
         raise CloudError(f"{main}: {len(mine)} voxels of {voxel} m, fewer than k = {k} clusters")

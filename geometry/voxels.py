@@ -60,10 +60,18 @@ def bounds(points: np.ndarray, what: str = "cloud") -> tuple[np.ndarray, np.ndar
 
 def voxelise(points: np.ndarray, voxel: float = DEFAULT_VOXEL, what: str = "cloud") -> Voxels:
     """Voxelise one object's ``points`` (N, 3, metres) with cubic voxels of edge ``voxel`` metres."""
-    points, low, _ = bounds(points, what)
+    points, low, high = bounds(points, what)
     if not (np.isfinite(voxel) and voxel > 0):
         raise CloudError(f"{what}: the voxel size must be a positive number of metres, got {voxel}")
+    check_grid(low, high, voxel, what)
     return checked_voxelise(points, low, voxel)
+
+
+def check_grid(low: np.ndarray, high: np.ndarray, voxel: float, what: str = "cloud") -> None:
+    """Raise CloudError if a cloud with corners ``low`` and ``high`` (metres) spans more voxels of ``voxel`` metres
+    along an axis than a 64-bit cell number holds (about 4.6e16 m in 5 mm voxels)."""
+    if not ((high - low) / voxel).max() < 2**62:
+        raise CloudError(f"{what}: the cloud is {(high - low).max():.3g} m wide, too wide for voxels of {voxel:g} m")
 
 
 def checked_voxelise(points: np.ndarray, low: np.ndarray, voxel: float) -> Voxels:

@@ -126,6 +126,7 @@ def test_a_closed_in_object_has_no_approach():
     (np.array([[0.0, 0.0, np.inf], [0.1, 0, 0], [0, 0.1, 0]]), "NaN or infinite"),
     (np.tile([0.2, 0.1, 0.0], (50, 1)), "all 50 points are identical"),
     (np.array([[0.0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0, 0, 0.05]]), "fewer than k = 8"),
+    (np.array([[0.0, 0, 0], [1e17, 0, 0], [0, 0.1, 0]]), "1e[+]17 m wide, too wide for voxels of 0.005 m"),
 ])
 def test_bad_main_cloud_is_a_clear_cloud_error(points, message):
     clouds = {"main": points, "other": box_surface((0.1, 0.1, 0.1), (0.2, 0, 0), 1000, 1)}

@@ -8,6 +8,7 @@ import pytest
 
 from geometry.shapes import add_noise, box_surface, sphere_surface
 from geometry.voxels import bounds, checked_voxelise, voxelise, voxelise_near
+from reasoner.errors import CloudError
 
 
 def open3d_voxels(points: np.ndarray, voxel: float) -> set[tuple[float, float, float]]:
@@ -69,3 +70,8 @@ def test_part_of_a_cloud_is_a_subsequence_of_the_whole():
     assert where == sorted(where) and 0 < len(part) < len(whole) / 4
     assert np.array_equal(part.centroid, whole.centroid)
     assert voxelise_near(points, low, 0.005, np.array([1.0, 1, 1]), np.array([2.0, 2, 2])) is None
+
+
+def test_a_cloud_wider_than_cell_numbers_reach_is_a_cloud_error_not_wrapped_cells():
+    with pytest.raises(CloudError, match="^wide: the cloud is 1e[+]20 m wide, too wide for voxels of 0.005 m$"):
+        voxelise(np.array([[0.0, 0, 0], [1e20, 0, 0]]), 0.005, "wide")
