@@ -2,10 +2,10 @@
 
 Prints the time of the whole direction computation (target: under 100 ms), the time of the literal implementation
 (every voxel pair's distance by brute force, as the paper's text reads, binned into one histogram), their ratio
-(goal: at least 40) and whether the two forbidden sets agree. Each is timed over several runs in one process, and
-both the best and the median run are printed: on a shared machine the best run is the one least disturbed by other
-work (the advice of Python's ``timeit``), and the ratio of the best runs is the one compared with the goal; the
-median shows what a typical run costs. Run: ``python benchmarks/bench_directions.py``.
+(goal: at least 40) and whether the two forbidden sets agree. Each is timed over as many runs in one process, and both
+the best and the median run are printed: on a shared machine the best run is the one least disturbed by other work
+(the advice of Python's ``timeit``), and the ratio of the best runs is the one compared with the goal; the median
+shows what a typical run costs. Run: ``python benchmarks/bench_directions.py``.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ from geometry.shapes import add_noise, box_surface, cylinder_surface, sphere_sur
 from geometry.voxels import voxelise  # noqa: E402
 
 POINTS = 20_000
-#: Rounds of timing; each times the literal method once (about 1.5 s) and ours RUNS times.
-ROUNDS, RUNS = 5, 6
+#: Rounds of timing: each times the literal method once (about 1.5 s) and ours once, so both get as many runs.
+ROUNDS = 10
 
 
 def scene() -> dict[str, np.ndarray]:
@@ -62,18 +62,19 @@ def literal(clouds: dict[str, np.ndarray], main: str) -> np.ndarray:
 
 
 def timed(clouds: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, D.Directions, np.ndarray]:
-    """The times (seconds) of our runs and of the literal ones, interleaved in rounds so that both meet the same
-    spells of other work on the machine, after one of each to warm up (imports, allocations); and both answers."""
+    """The times (seconds) of our runs and of as many literal ones, interleaved in rounds so that both meet the same
+    spells of other work on the machine, after one of each to warm up (imports, allocations); and both answers.
+    In each round ours runs once untimed after the literal one, whose 450 MB of distances evict its data."""
     fast, slow = D.approach_directions(clouds, "main"), literal(clouds, "main")
     fast_times, slow_times = [], []
     for _ in range(ROUNDS):
         start = time.perf_counter()
         slow = literal(clouds, "main")
         slow_times.append(time.perf_counter() - start)
-        for _ in range(RUNS):
-            start = time.perf_counter()
-            fast = D.approach_directions(clouds, "main")
-            fast_times.append(time.perf_counter() - start)
+        D.approach_directions(clouds, "main")
+        start = time.perf_counter()
+        fast = D.approach_directions(clouds, "main")
+        fast_times.append(time.perf_counter() - start)
     return np.array(fast_times), np.array(slow_times), fast, slow
 
 
@@ -85,7 +86,7 @@ def main() -> None:
     slow_best, slow_median = slow_times.min(), np.median(slow_times)
     print(f"neighbours within {D.DEFAULT_RADIUS} m: {len(fast.neighbours)} "
           f"({', '.join(n.object for n in fast.neighbours)}), {POINTS} points per object")
-    print(f"                                     best      median   ({len(fast_times)} and {len(slow_times)} runs)")
+    print(f"                                     best      median   ({ROUNDS} runs each)")
     print(f"direction computation (k-d trees): {fast_best * 1000:8.1f} ms {fast_median * 1000:8.1f} ms"
           "   (target < 100 ms)")
     print(f"literal all voxel pairs (cdist):   {slow_best * 1000:8.1f} ms {slow_median * 1000:8.1f} ms")
