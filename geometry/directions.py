@@ -32,7 +32,8 @@ The method, per neighbour within ``radius`` of the main object (closest voxel di
 5. k-means (scikit-learn, ``k`` clusters, default 8) on those unit vectors, started from maximin seeds (a seeded
    random vector, then each time the vector farthest from those chosen, so that a small group of directions far from
    the others gets a seed of its own; see :func:`_maximin_seeds`); the normalised cluster centres are the forbidden
-   axes of the neighbour. A neighbour with fewer distinct vectors than ``k`` gets that many clusters;
+   axes of the neighbour. A neighbour with fewer distinct vectors than ``k`` (closer than ``SAME_DIRECTION`` counts
+   as the same) gets that many clusters;
    a cluster of fewer than three voxels is an outlier (typically one stray voxel at an edge) and is dropped, unless
    every cluster is that small (then the largest stays).
 6. The half-sphere around each axis, and their union over all neighbours, is the forbidden set; its complement is
@@ -68,7 +69,7 @@ and every axis forbids a full half-sphere, so a neighbour taller than the main o
 from __future__ import annotations
 
 import json
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache, partial
 from typing import Callable, Mapping, Sequence
@@ -349,7 +350,8 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
     boxes = {name: bounds(points, name) for name, points in clouds.items()}  # every cloud is checked, near or far
     for name, (_, low, high) in boxes.items():
         check_grid(low, high, voxel, name)
-    mine = checked_voxelise(*boxes[main][:2], voxel)
+    points, low, _ = boxes[main]
+    mine = checked_voxelise(points, low, voxel)
     if len(mine) < k:
         raise CloudError(f"{main}: {len(mine)} voxels of {voxel} m, fewer than k = {k} clusters")
     depth = (NEAR_BINS + 1) * voxel  # distances past the closest one plus this never decide a near side (see near_side)
@@ -478,12 +480,15 @@ SAME_DIRECTION = 1e-12
 
 def _maximin_seeds(axes: np.ndarray, k: int, seed: int) -> np.ndarray:
     """Up to ``k`` of the unit vectors ``axes`` (n, 3) to start k-means from (maximin seeding): a seeded random one,
-    then each time the one farthest from all chosen, until ``k`` are chosen or every vector is one of them.
+    then each time the one farthest from all chosen, until ``k`` are chosen or every vector lies within
+    ``SAME_DIRECTION`` of a chosen one.
 
-    sklearn's k-means++ seeding costs twice the fit itself on a few hundred vectors (its per-call checks); maximin
-    seeds the most distinct directions first, so a small group of normals far from the others (a small contact face)
-    gets a seed of its own instead of depending on a random draw, and groups too small to count are dropped after
-    the fit (MIN_CLUSTER).
+    Chosen over scikit-learn's k-means++, which adds about half to the time of a fit on a few hundred vectors (its
+    per-call checks). Maximin seeds the most distinct directions first: a small group of normals far from the others
+    (a small contact face) gets a seed of its own instead of depending on a random draw, and so does a stray normal,
+    whose cluster is then too small to keep (MIN_CLUSTER). A noisy contact therefore ends with fewer than ``k`` axes
+    and fewer stray ones than k-means++ left (a box alone on a table: 57 % of the sphere free instead of 46 %, the
+    ideal about 59 %), while three or more stray normals far from the rest make an axis (more forbidden, not less).
     """
     chosen = [int(np.random.default_rng(seed).integers(len(axes)))]
     gap = 1 - axes @ axes[chosen[0]]  # half the squared distance between unit vectors
@@ -514,15 +519,11 @@ def _single_thread():
     import open3d as o3d
 
     threads = o3d.utility.get_max_threads()
-    with _threadpools().limit(limits=1):
-        if threads == 1:
-            yield
-            return
-        o3d.utility.set_max_threads(1)
-        try:
-            yield
-        finally:
-            o3d.utility.set_max_threads(threads)
+    with _threadpools().limit(limits=1), ExitStack() as restore:
+        if threads != 1:
+            o3d.utility.set_max_threads(1)
+            restore.callback(o3d.utility.set_max_threads, threads)
+        yield
 
 
 @lru_cache(maxsize=8)

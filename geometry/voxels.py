@@ -69,7 +69,7 @@ def voxelise(points: np.ndarray, voxel: float = DEFAULT_VOXEL, what: str = "clou
 
 def check_grid(low: np.ndarray, high: np.ndarray, voxel: float, what: str = "cloud") -> None:
     """Raise CloudError if a cloud with corners ``low`` and ``high`` (metres) spans more voxels of ``voxel`` metres
-    along an axis than a 64-bit cell number holds (about 4.6e16 m in 5 mm voxels)."""
+    along an axis than a 64-bit cell number holds comfortably (2 ** 62 voxels: about 2.3e16 m in 5 mm voxels)."""
     if not ((high - low) / voxel).max() < 2**62:
         raise CloudError(f"{what}: the cloud is {(high - low).max():.3g} m wide, too wide for voxels of {voxel:g} m")
 
@@ -89,11 +89,11 @@ def voxelise_near(points: np.ndarray, low: np.ndarray, voxel: float, box_low: np
     """
     cells = _cells(points, low, voxel)
     origin = low - voxel * 0.5
-    first = np.maximum(np.floor((box_low - origin) / voxel), 0).astype(np.int64)  # no cell lies below 0
+    first = np.maximum(np.floor((box_low - origin) / voxel), 0)  # no cell lies below 0
     keep = in_box(cells, first, np.floor((box_high - origin) / voxel))
     if not keep.any():
         return None
-    return _voxels(points, points[keep], cells[keep] - first)
+    return _voxels(points, points[keep], cells[keep] - first.astype(np.int64))  # first <= a cell: no overflow
 
 
 def _cells(points: np.ndarray, low: np.ndarray, voxel: float) -> np.ndarray:
@@ -119,8 +119,9 @@ def _voxels(points: np.ndarray, kept: np.ndarray, cells: np.ndarray) -> Voxels:
     return Voxels(centres, centroid, kd_tree(centres), low, high)
 
 
-#: Grid cells per point up to which cell sums are taken on a dense grid; a sparser cloud is grouped by sorting.
-DENSE_CELLS = 64
+#: Grid cells per point up to which cell sums are taken on a dense grid; a sparser cloud sorts its cell numbers. The
+#: two take the same time at about 6 to 7 cells per point (20,000 points: boxes, tables and random volumes measured).
+DENSE_CELLS = 6
 
 
 def _cell_means(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -128,20 +129,26 @@ def _cell_means(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     in the points' order, in the lexicographic order of the cells."""
     extent = [int(cells[:, axis].max()) + 1 for axis in range(3)]
     size = extent[0] * extent[1] * extent[2]  # Python integers: no overflow
+    coordinates = np.ascontiguousarray(points.T)
     if size <= DENSE_CELLS * len(points):  # a dense grid: no sort
-        linear = (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]
+        linear = _cell_numbers(cells, extent)
         counts = np.bincount(linear, minlength=size)
         occupied = np.flatnonzero(counts)
         counts = counts[occupied]
-        sums = [np.bincount(linear, coordinate, size)[occupied] for coordinate in np.ascontiguousarray(points.T)]
+        sums = [np.bincount(linear, coordinate, size)[occupied] for coordinate in coordinates]
     else:
         if size < 2**63:
-            _, cell, counts = np.unique((cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2],
-                                        return_inverse=True, return_counts=True)
+            _, cell, counts = np.unique(_cell_numbers(cells, extent), return_inverse=True, return_counts=True)
         else:  # a cloud kilometres wide in millimetre voxels: rows, not cell numbers
             _, cell, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
-        sums = [np.bincount(cell.ravel(), coordinate, len(counts)) for coordinate in np.ascontiguousarray(points.T)]
+            cell = cell.ravel()  # numpy gives the inverse of rows a column's shape in some versions
+        sums = [np.bincount(cell, coordinate, len(counts)) for coordinate in coordinates]
     return np.column_stack(sums) / counts[:, None]
+
+
+def _cell_numbers(cells: np.ndarray, extent: list[int]) -> np.ndarray:
+    """Each of ``cells`` (n, 3, whole numbers >= 0, below ``extent`` per axis) numbered in lexicographic order."""
+    return (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]
 
 
 def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
