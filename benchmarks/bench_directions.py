@@ -24,7 +24,7 @@ from geometry.shapes import add_noise, box_surface, cylinder_surface, sphere_sur
 from geometry.voxels import voxelise  # noqa: E402
 
 POINTS = 20_000
-#: Rounds of timing: each times the literal method once (about 1.5 s) and ours once, so both get as many runs.
+#: Rounds of timing: each times the literal method once (about 1.1 s) and ours once, so both get as many runs.
 ROUNDS = 10
 
 
@@ -42,7 +42,13 @@ def scene() -> dict[str, np.ndarray]:
 
 
 def literal(clouds: dict[str, np.ndarray], main: str) -> np.ndarray:
-    """The same answer computed literally: all voxel pairs by brute force, one histogram of every pair's distance."""
+    """The same answer computed literally: all voxel pairs by brute force, one histogram of every pair's distance;
+    on one thread, as ours."""
+    with D._single_thread():
+        return _literal(clouds, main)
+
+
+def _literal(clouds: dict[str, np.ndarray], main: str) -> np.ndarray:
     voxels = {name: voxelise(points, D.DEFAULT_VOXEL, name) for name, points in clouds.items()}
     mine = voxels[main]
     axes = []
@@ -61,11 +67,18 @@ def literal(clouds: dict[str, np.ndarray], main: str) -> np.ndarray:
     return D.forbidden_mask(D.fibonacci_sphere(D.DEFAULT_SAMPLES), np.concatenate(axes), D.DEFAULT_RIM)
 
 
-def timed(clouds: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, D.Directions, np.ndarray]:
+def timed(clouds: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, float, D.Directions, np.ndarray]:
     """The times (seconds) of our runs and of as many literal ones, interleaved in rounds so that both meet the same
-    spells of other work on the machine, after one of each to warm up (imports, allocations); and both answers.
-    In each round ours runs once untimed after the literal one, whose 450 MB of distances evict its data."""
-    fast, slow = D.approach_directions(clouds, "main"), literal(clouds, "main")
+    spells of other work on the machine, after one of each to warm up (imports, allocations); the time of our first
+    (cold) run; and both answers. In each round ours runs once untimed after the literal one, whose 450 MB of
+    distances evict its data: ours is timed warm, as repeated calls on one scene run; the literal one cannot be warm
+    (its distances fill memory anew each time)."""
+    D.approach_directions({"a": box_surface((0.1, 0.1, 0.1), (0, 0, 0), 2000, 9),
+                           "b": box_surface((0.1, 0.1, 0.1), (0.1, 0, 0), 2000, 9)}, "a")  # imports, not this input
+    start = time.perf_counter()
+    fast = D.approach_directions(clouds, "main")
+    cold = time.perf_counter() - start
+    slow = literal(clouds, "main")
     fast_times, slow_times = [], []
     for _ in range(ROUNDS):
         start = time.perf_counter()
@@ -75,12 +88,12 @@ def timed(clouds: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, D.Dire
         start = time.perf_counter()
         fast = D.approach_directions(clouds, "main")
         fast_times.append(time.perf_counter() - start)
-    return np.array(fast_times), np.array(slow_times), fast, slow
+    return np.array(fast_times), np.array(slow_times), cold, fast, slow
 
 
 def main() -> None:
     clouds = scene()
-    fast_times, slow_times, fast, slow = timed(clouds)
+    fast_times, slow_times, cold, fast, slow = timed(clouds)
     agree = np.array_equal(fast.forbidden, slow)
     fast_best, fast_median = fast_times.min(), np.median(fast_times)
     slow_best, slow_median = slow_times.min(), np.median(slow_times)
@@ -89,6 +102,7 @@ def main() -> None:
     print(f"                                     best      median   ({ROUNDS} runs each)")
     print(f"direction computation (k-d trees): {fast_best * 1000:8.1f} ms {fast_median * 1000:8.1f} ms"
           "   (target < 100 ms)")
+    print(f"  its first run on this input (cold caches, imports done): {cold * 1000:.1f} ms")
     print(f"literal all voxel pairs (cdist):   {slow_best * 1000:8.1f} ms {slow_median * 1000:8.1f} ms")
     print(f"ratio literal / ours:              {slow_best / fast_best:8.1f}    {slow_median / fast_median:8.1f}"
           "      (goal >= 40, best runs)")

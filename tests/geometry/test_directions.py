@@ -177,23 +177,40 @@ def test_fewer_distinct_normals_than_k_give_that_many_clusters_without_warnings(
     assert len(_maximin_seeds(normals, 8, 0)) == 3
 
 
-def test_maximin_seeds_depend_on_the_seed_only_through_the_first_vector():
+@pytest.mark.parametrize("seed", range(5))
+def test_each_maximin_seed_is_the_normal_farthest_from_those_before_it(seed):
     normals = directions_around((0, 0, 1), 200, 0.5, 4)
-    assert np.array_equal(_maximin_seeds(normals, 8, 5), _maximin_seeds(normals, 8, 5))
-    for seed in range(5):
-        seeds = _maximin_seeds(normals, 8, seed)
-        assert len(seeds) == 8 and len(set(map(tuple, seeds))) == 8
+    seeds = _maximin_seeds(normals, 8, seed)
+    assert len(seeds) == 8 and len(set(map(tuple, seeds))) == 8
+    assert np.array_equal(seeds, _maximin_seeds(normals, 8, seed))
+    for j in range(1, 8):
+        gaps = (1 - normals @ seeds[:j].T).min(axis=1)  # each normal's distance to its nearest earlier seed
+        assert (1 - seeds[j] @ seeds[:j].T).min() == pytest.approx(gaps.max(), rel=1e-12)
+    assert len({tuple(_maximin_seeds(normals, 8, other)[0]) for other in range(5)}) > 1  # the seed picks the first
 
 
-def test_the_computation_runs_open3d_on_one_thread_and_restores_its_thread_count():
+def test_the_computation_runs_open3d_on_one_thread_and_restores_its_thread_count(monkeypatch):
     import open3d as o3d
 
+    import geometry.directions as directions
+
+    seen = []
+    fit = directions.local_planes
+
+    def recording_fit(*args):
+        seen.append(o3d.utility.get_max_threads())
+        return fit(*args)
+
+    monkeypatch.setattr(directions, "local_planes", recording_fit)
     before = o3d.utility.get_max_threads()
-    with _single_thread():
-        assert o3d.utility.get_max_threads() == 1
-        with _single_thread():
-            assert o3d.utility.get_max_threads() == 1
-        assert o3d.utility.get_max_threads() == 1
-    assert o3d.utility.get_max_threads() == before
-    approach_directions(two_cubes(), "green")
-    assert o3d.utility.get_max_threads() == before
+    o3d.utility.set_max_threads(2)  # so that one thread inside is the context's doing, on any machine
+    try:
+        approach_directions(two_cubes(), "green")
+        assert seen and set(seen) == {1} and o3d.utility.get_max_threads() == 2
+        with pytest.raises(RuntimeError), _single_thread():
+            with _single_thread():
+                assert o3d.utility.get_max_threads() == 1
+            raise RuntimeError("inside")
+        assert o3d.utility.get_max_threads() == 2
+    finally:
+        o3d.utility.set_max_threads(before)

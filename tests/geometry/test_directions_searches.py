@@ -109,5 +109,5 @@ def test_a_large_neighbour_is_voxelised_only_near_the_main_object_with_the_answe
     back, _ = mine.tree.query(full.points)
     reference = neighbour_directions("table", mine, full, distances=distances, nearest=nearest, back=back)
     assert np.array_equal(table.near.selected, reference.near.selected) and table.distance == reference.distance
-    assert np.array_equal(table.sizes, reference.sizes) and np.allclose(table.axes, reference.axes, atol=1e-9)
+    assert np.array_equal(table.sizes, reference.sizes) and np.array_equal(table.axes, reference.axes)
     assert np.array_equal(table.near.counts, reference.near.counts)

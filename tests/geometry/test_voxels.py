@@ -41,10 +41,21 @@ def test_voxels_are_open3ds_bit_for_bit(name, voxel):
     assert np.allclose(result.centroid, points.mean(axis=0), rtol=0, atol=1e-12)
 
 
+def test_grid_aligned_points_on_cell_boundaries_fall_in_open3ds_cells():
+    lattice = np.arange(-8, 9) * 0.125  # exact in binary: every other coordinate is on a boundary of 0.25 m cells
+    points = np.stack(np.meshgrid(lattice, lattice, lattice[:5]), axis=-1).reshape(-1, 3)
+    assert set(map(tuple, voxelise(points, 0.25).points)) == open3d_voxels(points, 0.25)
+
+
 def test_far_apart_points_are_grouped_by_sorting_cell_numbers_or_cell_rows(monkeypatch):
     calls = []
     unique = np.unique
-    monkeypatch.setattr(np, "unique", lambda *args, **kwargs: calls.append(kwargs.get("axis")) or unique(*args, **kwargs))
+
+    def recording_unique(*args, **kwargs):
+        calls.append(kwargs.get("axis"))
+        return unique(*args, **kwargs)
+
+    monkeypatch.setattr(np, "unique", recording_unique)
     voxelise(CLOUDS["noisy box"], 0.005)
     assert calls == []  # a dense grid: no sort
     voxelise(CLOUDS["two far clumps"], 0.001)
@@ -61,15 +72,26 @@ def test_voxels_come_in_the_lexicographic_order_of_their_cells():
     assert np.array_equal(order, np.arange(len(cells)))
 
 
-def test_part_of_a_cloud_is_a_subsequence_of_the_whole():
+@pytest.mark.parametrize("box_low, box_high", [
+    ((-0.1, -0.1, -0.05), (0.1, 0.05, 0.0)),  # inside the table
+    ((-1.0, -1.0, -1.0), (-0.2, 0.05, 1.0)),  # from below the cloud's corner: the first cells are clipped to 0
+])
+def test_part_of_a_cloud_is_exactly_the_whole_clouds_voxels_in_the_box_in_the_same_order(box_low, box_high):
     points, low, _ = bounds(add_noise(box_surface((0.6, 0.6, 0.04), (0, 0, -0.02), 20000, 5), 0.0005, 5))
     whole = checked_voxelise(points, low, 0.005)
-    part = voxelise_near(points, low, 0.005, np.array([-0.1, -0.1, -0.05]), np.array([0.1, 0.05, 0.0]))
-    rows = {row: index for index, row in enumerate(map(tuple, whole.points))}
-    where = [rows[row] for row in map(tuple, part.points)]  # every part voxel is a whole one, bit for bit
-    assert where == sorted(where) and 0 < len(part) < len(whole) / 4
+    part = voxelise_near(points, low, 0.005, np.array(box_low), np.array(box_high))
+    origin = low - 0.0025
+    first, last = np.floor((np.array(box_low) - origin) / 0.005), np.floor((np.array(box_high) - origin) / 0.005)
+    cells = cells_of(whole.points, low, 0.005)
+    expected = whole.points[((cells >= first) & (cells <= last)).all(axis=1)]  # in the whole's order
+    assert np.array_equal(part.points, expected) and 0 < len(part) < len(whole) / 3
     assert np.array_equal(part.centroid, whole.centroid)
+
+
+def test_a_box_that_meets_no_cell_gives_none():
+    points, low, _ = bounds(add_noise(box_surface((0.6, 0.6, 0.04), (0, 0, -0.02), 2000, 5), 0.0005, 5))
     assert voxelise_near(points, low, 0.005, np.array([1.0, 1, 1]), np.array([2.0, 2, 2])) is None
+    assert voxelise_near(points, low, 0.005, np.array([1e19, -1, -1]), np.array([1e19, 1, 1])) is None  # no overflow
 
 
 def test_a_cloud_wider_than_cell_numbers_reach_is_a_cloud_error_not_wrapped_cells():
