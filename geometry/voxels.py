@@ -1,11 +1,11 @@
 """Voxelising an object's cloud and estimating surface normals on it, all in the cloud's frame (metres).
 
 Voxelising keeps one point per occupied voxel (the mean of the cloud's points in it, as open3d's ``voxel_down_sample``
-gives it).
-Normals are unit vectors from a principal-component fit to a voxel's nearest voxels, oriented away from the object's
-centroid; they are computed only where asked, because the direction method needs them on the near sides alone
-(:func:`local_planes` fits every voxel of such a side, :meth:`Voxels.normals` a few voxels of a whole object). A large
-object can be voxelised only in a box (:func:`voxelise_near`), giving the voxels the whole cloud's grid gives there.
+gives it), in the lexicographic order of the cells. Normals are unit vectors from a principal-component fit to a
+voxel's nearest voxels, oriented away from the object's centroid; they are computed only where asked, because the
+direction method needs them on the near sides alone (:func:`local_planes` fits every voxel of such a side,
+:meth:`Voxels.normals` a few voxels of a whole object). A large object can be voxelised only in a box
+(:func:`voxelise_near`), giving the voxels the whole cloud's grid gives there.
 """
 
 from __future__ import annotations
