@@ -15,3 +15,5 @@ test: setup
 
 bench: setup
 	.venv/bin/python benchmarks/bench_reasoner.py
+	.venv/bin/python benchmarks/bench_directions.py
+	.venv/bin/python benchmarks/bench_perception.py
