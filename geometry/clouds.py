@@ -8,7 +8,7 @@ A labelled scene cloud is an ``.npz`` with ``points`` (N x 3 float), ``labels`` 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -62,7 +62,28 @@ def read_object_cloud(path: str | Path) -> np.ndarray:
     import open3d as o3d  # imported here: reading a .npz must not need open3d
 
     path = Path(path)
+    if path.suffix.lower() not in OBJECT_SUFFIXES:
+        raise CloudError(f"{path}: not a PLY or PCD file")
     if not path.is_file():
         raise CloudError(f"{path}: no such file")
     cloud = o3d.io.read_point_cloud(str(path))
     return check_points(np.asarray(cloud.points), str(path))
+
+
+#: File suffixes read as one object's cloud.
+OBJECT_SUFFIXES = (".ply", ".pcd")
+
+
+def read_clouds(paths: Sequence[str | Path]) -> dict[str, np.ndarray]:
+    """{object name: (N, 3) points} from one labelled scene cloud (.npz) or from one PLY or PCD file per object,
+    named by the file's stem (``cup.ply`` is the object ``cup``)."""
+    paths = [Path(path) for path in paths]
+    if len(paths) == 1 and paths[0].suffix.lower() == ".npz":
+        return read_labelled_cloud(paths[0])
+    if any(path.suffix.lower() == ".npz" for path in paths):
+        raise CloudError("give either one labelled .npz or PLY/PCD files, one per object, not both")
+    names = [path.stem for path in paths]
+    for index, path in enumerate(paths):
+        if path.stem in names[:index]:
+            raise CloudError(f"{path}: a second cloud named {path.stem!r} (objects are named by the file's stem)")
+    return {path.stem: read_object_cloud(path) for path in paths}

@@ -1,4 +1,5 @@
-"""The ``afford directions`` subcommand: free and forbidden approach directions of one object of a labelled cloud.
+"""The ``afford directions`` subcommand: free and forbidden approach directions of one object of a labelled cloud
+(or of one PLY/PCD file per object).
 
 Output (plain text, or with ``--json`` exactly ``{"main", "neighbours": [{"object", "forbidden_axes"}],
 "free_fraction", "approach"}``): unit vectors in the cloud's frame pointing away from the main object.
@@ -9,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from geometry.clouds import read_labelled_cloud
+from geometry.clouds import read_clouds
 from geometry.directions import DEFAULT_K, DEFAULT_RADIUS, approach_directions
 from geometry.voxels import DEFAULT_VOXEL
 
@@ -18,9 +19,12 @@ def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``directions`` subparser to ``subparsers`` (an argparse sub-parsers action)."""
     parser = subparsers.add_parser(
         "directions", help="free and forbidden approach directions of an object from a labelled point cloud",
-        description="Free and forbidden approach directions of MAIN among the objects of a labelled scene cloud "
-                    "(paper Sec. 2.3). Vectors are unit vectors in the cloud's frame pointing away from MAIN.")
-    parser.add_argument("cloud", metavar="CLOUD.npz", help="labelled scene cloud: points (N x 3, metres), labels, names")
+        description="Free and forbidden approach directions of MAIN among the objects of a labelled scene cloud, "
+                    "or of one PLY/PCD file per object (paper Sec. 2.3). Vectors are unit vectors in the clouds' "
+                    "frame pointing away from MAIN.")
+    parser.add_argument("clouds", nargs="+", metavar="CLOUD",
+                        help="a labelled scene cloud (.npz: points N x 3 in metres, labels, names), or one PLY or PCD "
+                             "file per object, named by the file's stem")
     parser.add_argument("--main", required=True, metavar="NAME", help="the object to approach (one of the names)")
     parser.add_argument("--radius", type=float, default=DEFAULT_RADIUS, metavar="R",
                         help=f"neighbours within R metres are considered (default {DEFAULT_RADIUS})")
@@ -37,7 +41,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print the directions for ``args``; bad input raises CloudError."""
-    clouds = read_labelled_cloud(args.cloud)
+    clouds = read_clouds(args.clouds)
     result = approach_directions(clouds, args.main, radius=args.radius, voxel=args.voxel, k=args.k)
     if args.json:
         print(result.dumps())

@@ -81,3 +81,30 @@ def test_bad_input_raises_cloud_error(cubes, tmp_path):
         run(str(tmp_path / "missing.npz"), "--main", "green")
     with pytest.raises(CloudError, match="k must be"):
         run(str(cubes), "--main", "green", "--k", "0")
+
+
+def test_one_ply_or_pcd_file_per_object_gives_the_answer_of_the_labelled_cloud(cubes, tmp_path, capsys):
+    import open3d as o3d
+
+    from geometry.clouds import read_labelled_cloud
+
+    files = []
+    for (name, points), suffix in zip(read_labelled_cloud(cubes).items(), (".ply", ".pcd", ".ply")):
+        files.append(str(tmp_path / f"{name}{suffix}"))
+        o3d.io.write_point_cloud(files[-1], o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points)))
+    assert run(str(cubes), "--main", "green", "--json") == 0
+    from_npz = json.loads(capsys.readouterr().out)
+    assert run(*files, "--main", "green", "--json") == 0
+    assert json.loads(capsys.readouterr().out) == from_npz and from_npz["neighbours"][0]["object"] == "blue"
+
+
+def test_bad_per_object_files_are_cloud_errors(cubes, tmp_path):
+    (tmp_path / "cup.xyz").write_text("0 0 0\n")
+    with pytest.raises(CloudError, match="cup.xyz: not a PLY or PCD file"):
+        run(str(tmp_path / "cup.xyz"), "--main", "cup")
+    with pytest.raises(CloudError, match="cup.ply: no such file"):
+        run(str(tmp_path / "cup.ply"), "--main", "cup")
+    with pytest.raises(CloudError, match="either one labelled .npz or PLY/PCD files"):
+        run(str(cubes), str(tmp_path / "cup.ply"), "--main", "cup")
+    with pytest.raises(CloudError, match="a second cloud named 'cup'"):
+        run(str(tmp_path / "a" / "cup.ply"), str(tmp_path / "b" / "cup.pcd"), "--main", "cup")
