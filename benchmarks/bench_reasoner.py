@@ -47,12 +47,10 @@ def generated_scene(n: int = 200, seed: int = 0):
 def cold_process(cache: bool, runs: int = 5) -> float:
     """Median wall time of ``afford analyze`` in a fresh process, in seconds."""
     env = dict(os.environ)
-    cache_dir = tempfile.mkdtemp(prefix="afford-bench-")
-    env["XDG_CACHE_HOME"] = cache_dir
+    # A fresh cache directory, or one that cannot be made (under /dev/null): then every run reads afresh.
+    env["XDG_CACHE_HOME"] = tempfile.mkdtemp(prefix="afford-bench-") if cache else "/dev/null/cache"
     command = [sys.executable, "-m", "reasoner.cli", "analyze", str(ROOT / "scenes/scene1.json"), "--main", "cup",
                "--primary", "box", "--secondary", "red_pedestal"]
-    if not cache:
-        env["XDG_CACHE_HOME"] = "/dev/null/cache"  # no directory can be made there: every run reads afresh
     subprocess.run(command, env=env, capture_output=True, check=True, cwd=ROOT)  # fills the cache
     times = []
     for _ in range(runs):
@@ -62,18 +60,14 @@ def cold_process(cache: bool, runs: int = 5) -> float:
     return statistics.median(times)
 
 
-def warm_one_main(kb, scene, runs: int = 300) -> float:
+def warm_one_main(kb, scene, runs: int = 300, uncached: bool = False) -> float:
+    """Mean time of analysing the apple of ``scene`` (seconds), its scene facts cached or, if ``uncached``,
+    re-derived by SPARQL on every call."""
     analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate")
     start = time.perf_counter()
     for _ in range(runs):
-        analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate")
-    return (time.perf_counter() - start) / runs
-
-
-def warm_one_main_uncached(kb, scene, runs: int = 30) -> float:
-    start = time.perf_counter()
-    for _ in range(runs):
-        scene_facts.cache_clear()
+        if uncached:
+            scene_facts.cache_clear()
         analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate")
     return (time.perf_counter() - start) / runs
 
@@ -82,7 +76,7 @@ def all_mains(kb, scene, facts_per_main: bool = False, limit: int | None = None)
     scene_facts.cache_clear()
     start = time.perf_counter()
     entries = 0
-    for main in sorted(o.id for o in scene.objects if not o.hand)[:limit]:
+    for main in scene_facts(scene).objects[:limit]:
         if facts_per_main:
             scene_facts.cache_clear()
         entries += len(analyse(kb, scene, main).actions)
@@ -100,13 +94,15 @@ def main() -> None:
     kb = load_knowledge_base()
     report("1. cold afford analyze (fresh process)", cold_process(True), 1.0, cold_process(False))
     scene2 = read_scene(ROOT / "scenes/scene2.json")
-    report("2. warm, one main of scene 2", warm_one_main(kb, scene2), 0.010, warm_one_main_uncached(kb, scene2))
+    report("2. warm, one main of scene 2", warm_one_main(kb, scene2), 0.010,
+           warm_one_main(kb, scene2, runs=30, uncached=True))
     big = generated_scene()
     seconds, entries = all_mains(kb, big)
-    sample = 20  # the baseline takes about 0.3 s per main: measured on 20 mains, scaled to 199
+    mains = len(scene_facts(big).objects)
+    sample = 20  # the baseline takes about 0.3 s per main: measured on 20 mains, scaled to all of them
     baseline, _ = all_mains(kb, big, facts_per_main=True, limit=sample)
-    report(f"3. all 199 mains of a 200-object scene ({entries} verdicts)", seconds, 2.0,
-           baseline * 199 / sample)
+    report(f"3. all {mains} mains of a {mains}-object scene ({entries} verdicts)", seconds, 2.0,
+           baseline * mains / sample)
     start = time.perf_counter()
     read_facts(scene_to_graph(big), big.name)
     print(f"   of which the scene queries (SPARQL, once): {time.perf_counter() - start:.3f} s")

@@ -18,10 +18,10 @@ EXIT_BAD_INPUT = 2
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit code (2 for bad input, with a one-line message on stderr)."""
     argv = sys.argv[1:] if argv is None else argv
+    parser, sub = _built_in_parser()
     # A built-in command needs no plug-in: not loading them keeps numpy, scipy and open3d off the analysis path.
-    parser = build_parser(plugins=False)
-    if not (argv and argv[0] in parser.commands):
-        parser = build_parser()
+    if not (argv and argv[0] in sub.choices):
+        _add_plugin_commands(sub)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
@@ -34,6 +34,20 @@ def main(argv: list[str] | None = None) -> int:
 
 def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
     """The argument parser with every subcommand, the registered plug-ins' included unless ``plugins`` is False."""
+    parser, sub = _built_in_parser()
+    if plugins:
+        _add_plugin_commands(sub)
+    return parser
+
+
+def _add_plugin_commands(sub) -> None:
+    """Add the subcommands registered under ``afford.commands`` to ``sub`` (an argparse sub-parsers action)."""
+    for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name):
+        entry_point.load()(sub)
+
+
+def _built_in_parser():
+    """The argument parser with the built-in subcommands, and its sub-parsers action."""
     parser = argparse.ArgumentParser(prog="afford", description="Context-dependent action affordances of a "
                                      "tabletop scene from an ontology of manipulation actions.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -69,10 +83,7 @@ def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
     _ontology_option(check)
     check.set_defaults(run=run_check)
 
-    for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name) if plugins else ():
-        entry_point.load()(sub)
-    parser.commands = sub.choices  # the names of its subcommands
-    return parser
+    return parser, sub
 
 
 def _ontology_option(parser: argparse.ArgumentParser) -> None:

@@ -32,7 +32,7 @@ def check_consistency(path: str | Path | None = None) -> ConsistencyReport:
     import owlready2  # imported here: only this check needs owlready2 and Java
 
     path = Path(path) if path is not None else DEFAULT_ONTOLOGY
-    load_knowledge_base(path, cache=False)  # an OWL file in RDF/XML that defines actions, or OntologyError
+    load_knowledge_base(path)  # an OWL file in RDF/XML that defines actions, or OntologyError (cached by content)
     world = owlready2.World()
     try:
         ontology = world.get_ontology(path.resolve().as_uri()).load()

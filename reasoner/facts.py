@@ -32,10 +32,6 @@ class SceneFacts:
     resting_on: dict[str, tuple[str, ...]]
     topology: dict[str, tuple[Subgraph, ...]]
 
-    def touches(self, a: str, b: str) -> bool:
-        """Whether objects ``a`` and ``b`` touch."""
-        return b in self.touching.get(a, ())
-
 
 def read_facts(graph: Graph, scene_name: str) -> SceneFacts:
     """Run the scene queries over a scene graph (see reasoner.scene.scene_to_graph) and collect the facts."""

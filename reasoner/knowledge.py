@@ -166,7 +166,7 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
             bindings=bindings,
             knowledge=str(result.knowledge) if result.knowledge is not None else None,
             iri=str(result.action),
-            approach=approaches.pop() if approaches else "above",
+            approach=approaches.pop() if approaches else APPROACHES[0],  # the first is the default
         ))
     if not actions:
         raise OntologyError(f"{source}: the ontology defines no actions (no class under aff:Action has an event chain)")

@@ -65,8 +65,3 @@ class ActionDefinition:
     knowledge: str | None
     iri: str = ""
     approach: str = "above"
-
-    @property
-    def roles(self) -> tuple[str, ...]:
-        """The roles in the order they are bound: every derived role after the role it derives from."""
-        return tuple(binding.role for binding in self.bindings)

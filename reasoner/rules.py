@@ -60,7 +60,7 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
                 results.append(Evaluation(action, DENIED if reasons else PERMITTED, bound, tuple(reasons)))
             return
         binding, checks = plan.order[level], plan.checks[level]
-        for obj, failure in _options(action, binding, bindings, bool(failures), facts, selection):
+        for obj, failure in _options(action, binding, checks[1], bindings, bool(failures), facts, selection):
             if obj is None:
                 bindings.pop(binding.role, None)
             else:
@@ -137,9 +137,10 @@ def _check(action: ActionDefinition, checks, bindings: dict[str, str], facts: Sc
                             "touch (N), but they do")
 
 
-def _options(action: ActionDefinition, binding: RoleBinding, bindings: dict[str, str], failed: bool,
+def _options(action: ActionDefinition, binding: RoleBinding, cells, bindings: dict[str, str], failed: bool,
              facts: SceneFacts, selection: dict[str, str]) -> list[tuple[str | None, str | None]]:
-    """The objects a role can be bound to next, each with the failure it brings (None: none)."""
+    """The objects a role can be bound to next, each with the failure it brings (None: none); ``cells`` are the
+    precondition cells that become checkable once it is bound (see _Plan)."""
     role, kind = binding.role, binding.kind
     if kind == "the_hand":
         return [(facts.hand, None)]
@@ -160,16 +161,17 @@ def _options(action: ActionDefinition, binding: RoleBinding, bindings: dict[str,
     # has failed already (a failed binding offers nothing to try)
     if failed:
         return [(None, None)]
-    candidates, wanted = _candidates(action, binding, bindings, facts)
+    candidates, wanted = _candidates(binding, cells, bindings, facts)
     if not candidates:
         return [(None, f"binding: no object in the scene can be the {_words(role)} of {action.label}: it must be "
                        + " and ".join(wanted))]
     return [(candidate, None) for candidate in candidates]
 
 
-def _candidates(action: ActionDefinition, binding: RoleBinding, bindings: dict[str, str],
+def _candidates(binding: RoleBinding, cells, bindings: dict[str, str],
                 facts: SceneFacts) -> tuple[list[str], list[str]]:
-    """The objects that can fill an enumerated role given the roles bound so far, and what they must be."""
+    """The objects that can fill an enumerated role given the roles bound so far and the precondition ``cells``
+    that its binding makes checkable, and what they must be."""
     role = binding.role
     wanted = []
     if binding.kind == "resting_on":
@@ -180,15 +182,13 @@ def _candidates(action: ActionDefinition, binding: RoleBinding, bindings: dict[s
         pool = set(facts.objects)
         wanted.append("another object than those already bound")
     pool -= set(bindings.values())
-    for row in action.rows:
-        if role not in (row.first, row.second) or row.precondition == "A" or row.first == row.second:
-            continue
-        other_role = row.second if row.first == role else row.first
+    for first, second, relation in cells:
+        other_role = second if first == role else first
         other = bindings.get(other_role)
-        if other is None:  # not bound yet (or unbound): checked when it is bound, or not at all
+        if other is None:  # unbound (or the role itself, in a row of the role with itself): not a constraint here
             continue
         near = facts.touching.get(other, frozenset())
-        if row.precondition == "T":
+        if relation == "T":
             pool &= near
             wanted.append(f"touching the {_words(other_role)} {other}")
         else:
