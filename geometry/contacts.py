@@ -21,9 +21,11 @@ from itertools import combinations
 from typing import Mapping
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import ConvexHull, QhullError
 
 from geometry.plane import Plane
+from geometry.supervoxels import SupervoxelParams
+from geometry.voxels import in_box, kd_tree
 from reasoner.errors import CloudError
 
 #: Standard deviation (m) of a Kinect-like depth sensor's noise at about 1 m.
@@ -32,7 +34,8 @@ DEFAULT_SENSOR_NOISE = 0.002
 DEFAULT_TABLE_DISTANCE = 0.03
 
 
-def default_touch_distance(voxel_resolution: float = 0.0075, sensor_noise: float = DEFAULT_SENSOR_NOISE) -> float:
+def default_touch_distance(voxel_resolution: float = SupervoxelParams.voxel_resolution,
+                           sensor_noise: float = DEFAULT_SENSOR_NOISE) -> float:
     """The default touching threshold (m): one voxel for the segment boundaries plus three noise deviations."""
     return voxel_resolution + 3.0 * sensor_noise
 
@@ -97,11 +100,10 @@ def _clouds_touch(a: np.ndarray, b: np.ndarray, distance: float) -> bool:
     high = np.minimum(a.max(axis=0), b.max(axis=0)) + distance
     if (low > high).any():  # the bounding boxes, grown by the distance, do not overlap
         return False
-    near_a = a[((a >= low) & (a <= high)).all(axis=1)]
-    near_b = b[((b >= low) & (b <= high)).all(axis=1)]
+    near_a, near_b = a[in_box(a, low, high)], b[in_box(b, low, high)]
     if len(near_a) == 0 or len(near_b) == 0:
         return False
-    gap, _ = cKDTree(near_a).query(near_b, k=1, distance_upper_bound=distance * (1 + 1e-9))
+    gap, _ = kd_tree(near_a).query(near_b, k=1, distance_upper_bound=distance * (1 + 1e-9))
     return bool(np.isfinite(gap).any())
 
 

@@ -190,7 +190,7 @@ class Directions:
     @property
     def axes(self) -> np.ndarray:
         """All forbidden axes (m, 3), unit vectors, cloud frame."""
-        return np.concatenate([n.axes for n in self.neighbours]) if self.neighbours else np.zeros((0, 3))
+        return _all_axes(self.neighbours)
 
     @property
     def free_fraction(self) -> float:
@@ -237,19 +237,18 @@ def forbidden_mask(directions: np.ndarray, axes: np.ndarray, rim: float) -> np.n
     return (axes @ directions.T).max(axis=0) > np.sin(np.radians(rim))  # (m, S): twice as fast as any() over (S, m)
 
 
-def near_side(distances: np.ndarray, width: float, max_bins: int = NEAR_BINS,
-              measure: Callable[[], np.ndarray] | None = None) -> NearSide:
+def near_side(distances: np.ndarray, width: float, measure: Callable[[], np.ndarray] | None = None) -> NearSide:
     """Select the voxels below the first maximum of the histogram of ``distances`` (metres, one per voxel, to the
     nearest neighbour voxel), bins ``width`` metres wide from the smallest distance; see the module docstring.
 
-    ``distances`` may be ``inf`` for voxels at least ``max_bins + 1`` bins beyond the smallest distance, which never
+    ``distances`` may be ``inf`` for voxels at least ``NEAR_BINS + 1`` bins beyond the smallest distance, which never
     decide the selection; ``measure`` then returns them all, for the histogram.
     """
     if measure is None:
         if not np.isfinite(distances).all():
             raise ValueError("near_side: distances with inf need a measure for the complete histogram")
         measure = partial(_given, distances)
-    cut = _near_cut(distances, width, max_bins)
+    cut = _near_cut(distances, width, NEAR_BINS)
     return NearSide(np.flatnonzero(distances < cut), cut, width, measure)
 
 
@@ -295,22 +294,20 @@ def _first_peak(counts: np.ndarray, max_bins: int) -> int:
 def neighbour_directions(name: str, main: Voxels, other: Voxels, *, k: int = DEFAULT_K, seed: int = 0,
                          voxel: float = DEFAULT_VOXEL, distances: np.ndarray | None = None,
                          nearest: np.ndarray | None = None, back: np.ndarray | None = None,
-                         their_near: np.ndarray | None = None,
                          whole: Callable[[], Voxels] | None = None) -> NeighbourDirections:
     """The forbidden axes that the neighbour ``other`` imposes on ``main`` (steps 2 to 5 of the module docstring).
 
     ``distances``/``nearest`` (per main voxel: metres to, and index of, the nearest voxel of ``other``) are computed
     with a k-d tree unless given, and may be ``inf``/``len(other)`` beyond the first bins (see :func:`near_side`); so
-    is the near side of ``other`` (``their_near``, indices of its voxels), from ``back`` (per voxel of ``other``:
-    metres to the nearest main voxel) when that is given. ``other`` may hold only the neighbour's voxels near
+    may ``back`` (per voxel of ``other``: metres to the nearest main voxel), from which the near side of ``other``
+    is selected. ``other`` may hold only the neighbour's voxels near
     ``main`` (every one within the radius and a margin, see :data:`CONTEXT`); ``whole`` then gives all of them.
     """
     if distances is None or nearest is None:
         distances, nearest = other.tree.query(main.points)
-    if their_near is None:
-        if back is None:
-            back, _ = main.tree.query(other.points)
-        their_near = near_side(back, voxel).selected
+    if back is None:
+        back, _ = main.tree.query(other.points)
+    their_near = np.flatnonzero(back < _near_cut(back, voxel, NEAR_BINS))  # the selection of near_side(back)
     near = near_side(distances, voxel, measure=partial(_measured, whole or other, main.points))
     index = near.selected
     normals = _near_normals(main, index)
@@ -366,7 +363,7 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
             if name == main or _box_gap(mine.low, mine.high, their_low, their_high) > radius + 1e-9:
                 continue
             whole = None
-            if in_box(np.array([their_low, their_high]), *region).all():
+            if (their_low >= region[0]).all() and (their_high <= region[1]).all():
                 theirs = checked_voxelise(points, their_low, voxel)
             else:  # a neighbour reaching beyond the region (a table) is voxelised only in it, and in full if asked
                 theirs = voxelise_near(points, their_low, voxel, *region)
@@ -374,22 +371,25 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
                     continue
                 whole = lru_cache(maxsize=None)(partial(checked_voxelise, points, their_low, voxel))
             distances, nearest = _nearest(theirs, mine.points, radius, depth, voxel)
-            if not distances.min() <= radius:
-                continue
             closest = float(distances.min())
+            if not closest <= radius:
+                continue
             back, _ = _nearest(mine, theirs.points, closest + voxel, depth, voxel)  # a voxel to spare for rounding
-            their_near = np.flatnonzero(back < _near_cut(back, voxel, NEAR_BINS))
             neighbours.append(neighbour_directions(name, mine, theirs, k=k, seed=seed, voxel=voxel,
-                                                   distances=distances, nearest=nearest, their_near=their_near,
-                                                   whole=whole))
+                                                   distances=distances, nearest=nearest, back=back, whole=whole))
         sphere = _sphere(samples)
-        axes = np.concatenate([n.axes for n in neighbours]) if neighbours else np.zeros((0, 3))
+        axes = _all_axes(neighbours)
         forbidden = forbidden_mask(sphere, axes, rim)
         approach = best_approach(sphere, forbidden, axes, preferred, rim)
     note = "" if neighbours else f"no object within {radius:g} m of {main}: every direction is free"
     for array in (forbidden, preferred) + (() if approach is None else (approach,)):
         array.setflags(write=False)
     return Directions(main, mine, tuple(neighbours), sphere, forbidden, approach, preferred, radius, rim, note)
+
+
+def _all_axes(neighbours: Sequence[NeighbourDirections]) -> np.ndarray:
+    """The forbidden axes (m, 3) of all ``neighbours``, in order."""
+    return np.concatenate([n.axes for n in neighbours]) if neighbours else np.zeros((0, 3))
 
 
 def best_approach(sphere: np.ndarray, forbidden: np.ndarray, axes: np.ndarray, preferred: np.ndarray,
@@ -414,14 +414,14 @@ def best_side_approach(directions: Directions, up: np.ndarray, tolerance: float 
     no horizontal line through the object is free both ways."""
     sphere, axes = directions.sphere, directions.axes
     candidates = (np.abs(sphere @ up) <= np.sin(np.radians(tolerance))) & ~directions.forbidden
-    candidates &= ~forbidden_mask(-sphere, axes, directions.rim)
-    if not candidates.any():
-        return None
     if len(axes) == 0:
         margin = -np.abs(sphere @ up)  # nothing near: the most horizontal direction
     else:
-        alignment = sphere @ axes.T
-        margin = -np.maximum(alignment.max(axis=1), (-alignment).max(axis=1))
+        alignment = axes @ sphere.T  # (m, S), as in forbidden_mask
+        candidates &= ~((-alignment).max(axis=0) > np.sin(np.radians(directions.rim)))  # the opposite is free too
+        margin = -np.abs(alignment).max(axis=0)
+    if not candidates.any():
+        return None
     return sphere[int(np.argmax(np.where(candidates, margin, -np.inf)))].copy()
 
 
@@ -442,7 +442,7 @@ def _near_normals(voxels: Voxels, index: np.ndarray, patch: np.ndarray | None = 
         if len(outside):
             normals[outside], values[outside] = plane_fit(points, voxels.points[index[outside]], kd_tree(points),
                                                           PATCH_NEIGHBOURS)
-    normals[np.einsum("ij,ij->i", normals, voxels.points[index] - voxels.centroid) < 0] *= -1
+    voxels.outward(normals, index)
     strip = np.flatnonzero(values[:, 1] < STRIP * values[:, 2])
     if len(strip):
         normals[strip] = voxels.normals(index[strip])

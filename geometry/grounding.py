@@ -24,9 +24,8 @@ from geometry.directions import DEFAULT_K, DEFAULT_RADIUS, Directions, approach_
 from geometry.transforms import matrix_from_approach, unit_vector
 from geometry.voxels import DEFAULT_VOXEL
 from reasoner.errors import CloudError
-from reasoner.grounding import APPROACHES
+from reasoner.grounding import APPROACHES, Vector
 
-Vector = tuple[float, float, float]
 Matrix = tuple[Vector, Vector, Vector]
 
 DIRECTIONS = ("object", "approach", "up", "push")
@@ -91,14 +90,13 @@ def ground_primitives(primitives: Iterable[Any], clouds: Mapping[str, np.ndarray
         if target not in found:
             found[target] = approach_directions(clouds, target, radius=radius, voxel=voxel, k=k, seed=seed,
                                                 preferred=preferred)
-        directions = found[target]
-        a = directions.approach if approach == "above" else best_side_approach(directions, up)
+        around = found[target]
+        a = around.approach if approach == "above" else best_side_approach(around, up)
         if a is None:
             raise CloudError(f"move({target}, ...): every direction around {target} is forbidden, no way to approach"
                              if approach == "above" else
                              f"move({target}, ...): no horizontal line through {target} is free both ways, no way to "
                              "push or draw it")
-        a = np.asarray(a)
         kind, offset = ("object", 0.0) if transform is None else (transform.direction, float(transform.offset))
         if kind not in DIRECTIONS:
             raise CloudError(f"move({target}, ...): unknown transform direction {kind!r} (one of {', '.join(DIRECTIONS)})")
@@ -108,7 +106,7 @@ def ground_primitives(primitives: Iterable[Any], clouds: Mapping[str, np.ndarray
         R = matrix_from_approach(a)
         grounded.append(GroundedPrimitive(name, role, target, None if transform is None else transform.name,
                                           tuple(_vector(row) for row in R), _vector(p), _vector(a),
-                                          _vector(directions.voxels.centroid)))
+                                          _vector(around.voxels.centroid)))
     return tuple(grounded)
 
 

@@ -19,9 +19,10 @@ MAX_DRAWN = 3000
 
 def plot_directions(result: Directions, path: str | Path) -> Path:
     """Write a Fig. 8-10 style picture of ``result`` to ``path`` (PNG) and return the path."""
-    figure, axes3d = _figure(1)
-    _draw_scene(axes3d[0], result, highlight=False)
-    axes3d[0].set_title(f"{result.main}: free {result.free_fraction:.0%} of directions")
+    figure = _pyplot().figure(figsize=(6, 6))
+    axes3d = figure.add_subplot(1, 1, 1, projection="3d")
+    _draw_scene(axes3d, result, highlight=False)
+    axes3d.set_title(f"{result.main}: free {result.free_fraction:.0%} of directions")
     return _save(figure, path)
 
 
@@ -58,15 +59,9 @@ def _pyplot():
     return plt
 
 
-def _figure(count: int):
-    plt = _pyplot()
-    figure = plt.figure(figsize=(6 * count, 6))
-    return figure, [figure.add_subplot(1, count, i + 1, projection="3d") for i in range(count)]
-
-
 def _draw_scene(axes, result: Directions, highlight: bool, arrows: bool = True) -> None:
-    points = [result.voxels.points] + [n.voxels.points for n in result.neighbours]
-    every = np.concatenate(points)
+    voxels = [result.voxels] + [n.voxels for n in result.neighbours]
+    points = [v.points for v in voxels]
     for index, cloud in enumerate(points):
         shown = cloud[:: max(1, len(cloud) // MAX_DRAWN)]
         colour = "tab:green" if index == 0 else "tab:blue"
@@ -75,13 +70,13 @@ def _draw_scene(axes, result: Directions, highlight: bool, arrows: bool = True) 
         near = result.voxels.points[result.neighbours[0].near.selected]
         axes.scatter(*near.T, s=4, c="tab:red")
     if arrows:
-        size = 0.5 * float(np.ptp(result.voxels.points, axis=0).max())
+        size = 0.5 * float((result.voxels.high - result.voxels.low).max())
         centre = result.voxels.centroid
         for axis in result.axes:
             axes.quiver(*centre, *(axis * size), color="red", linewidth=1.5)
         if result.approach is not None:
             axes.quiver(*centre, *(result.approach * size * 1.5), color="green", linewidth=3)
-    low, high = every.min(axis=0), every.max(axis=0)
+    low, high = np.min([v.low for v in voxels], axis=0), np.max([v.high for v in voxels], axis=0)
     middle, half = (low + high) / 2, (high - low).max() / 2
     for setter, centre in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), middle):
         setter(centre - half, centre + half)

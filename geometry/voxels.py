@@ -43,8 +43,13 @@ class Voxels:
         """Unit normals (len(index), 3) at the voxels ``index``, fitted to their nearest voxels, pointing away from
         the centroid."""
         normals, _ = plane_fit(self.points, self.points[index], self.tree, NORMAL_NEIGHBOURS)
-        outward = np.einsum("ij,ij->i", normals, self.points[index] - self.centroid) < 0
-        normals[outward] *= -1
+        return self.outward(normals, index)
+
+    def outward(self, normals: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """``normals`` (len(index), 3) at the voxels ``index``, flipped in place where they point towards the
+        centroid; returned."""
+        inward = np.einsum("ij,ij->i", normals, self.points[index] - self.centroid) < 0
+        normals[inward] *= -1
         return normals
 
 
@@ -131,14 +136,14 @@ def _cell_means(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     size = extent[0] * extent[1] * extent[2]  # Python integers: no overflow
     coordinates = np.ascontiguousarray(points.T)
     if size <= DENSE_CELLS * len(points):  # a dense grid: no sort
-        linear = _cell_numbers(cells, extent)
+        linear = cell_numbers(cells, extent)
         counts = np.bincount(linear, minlength=size)
         occupied = np.flatnonzero(counts)
         counts = counts[occupied]
         sums = [np.bincount(linear, coordinate, size)[occupied] for coordinate in coordinates]
     else:
         if size < 2**63:
-            _, cell, counts = np.unique(_cell_numbers(cells, extent), return_inverse=True, return_counts=True)
+            _, cell, counts = np.unique(cell_numbers(cells, extent), return_inverse=True, return_counts=True)
         else:  # a cloud kilometres wide in millimetre voxels: rows, not cell numbers
             _, cell, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
             cell = cell.ravel()  # numpy gives the inverse of rows a column's shape in some versions
@@ -146,7 +151,7 @@ def _cell_means(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.column_stack(sums) / counts[:, None]
 
 
-def _cell_numbers(cells: np.ndarray, extent: list[int]) -> np.ndarray:
+def cell_numbers(cells: np.ndarray, extent: list[int]) -> np.ndarray:
     """Each of ``cells`` (n, 3, whole numbers >= 0, below ``extent`` per axis) numbered in lexicographic order."""
     return (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]
 

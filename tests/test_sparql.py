@@ -3,7 +3,6 @@ queries over the inferred affordances, and names that reach SPARQL only as bound
 
 from collections import Counter
 from decimal import Decimal
-from pathlib import Path
 
 import pyoxigraph
 import pytest

@@ -60,14 +60,12 @@ def test_bounded_searches_give_the_answer_of_full_searches(answer):
     assert [n.object for n in answer.neighbours] == ["touching", "ball", "gap"]
     for neighbour in answer.neighbours:
         theirs = voxels[neighbour.object]
-        distances, nearest = theirs.tree.query(mine.points)  # every voxel, no bound
-        back, _ = mine.tree.query(theirs.points)
-        full = neighbour_directions(neighbour.object, mine, theirs, distances=distances, nearest=nearest, back=back)
+        full = neighbour_directions(neighbour.object, mine, theirs)  # its own searches: every voxel, no bound
         assert np.array_equal(neighbour.axes, full.axes) and np.array_equal(neighbour.sizes, full.sizes)
         assert neighbour.distance == full.distance
         assert np.array_equal(neighbour.near.selected, full.near.selected) and neighbour.near.cut == full.near.cut
         # The histogram, whose far bins the bounded search skipped, is measured in full when it is read.
-        assert np.array_equal(neighbour.near.distances, distances)
+        assert np.array_equal(neighbour.near.distances, theirs.tree.query(mine.points)[0])
         assert np.array_equal(neighbour.near.counts, full.near.counts)
         assert np.array_equal(neighbour.near.edges, full.near.edges)
 
@@ -105,9 +103,7 @@ def test_a_large_neighbour_is_voxelised_only_near_the_main_object_with_the_answe
     assert len(kept) < len(every) / 2 and kept <= every  # the same voxels, bit for bit, only fewer
     assert set(map(tuple, near)) <= kept  # every voxel that can matter is there
     assert np.array_equal(table.voxels.points, full.points) and np.array_equal(table.local.centroid, full.centroid)
-    distances, nearest = full.tree.query(mine.points)
-    back, _ = mine.tree.query(full.points)
-    reference = neighbour_directions("table", mine, full, distances=distances, nearest=nearest, back=back)
+    reference = neighbour_directions("table", mine, full)  # full searches over all its voxels
     assert np.array_equal(table.near.selected, reference.near.selected) and table.distance == reference.distance
     assert np.array_equal(table.sizes, reference.sizes) and np.array_equal(table.axes, reference.axes)
     assert np.array_equal(table.near.counts, reference.near.counts)
