@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from geometry.perception import perceive
+from geometry.perception import perceive, scene_graph
 from geometry.synthetic import Camera, known_scenes, look_at, render
 
 TARGET = 1.0  # seconds, from issue 4
@@ -60,8 +60,7 @@ def problems(scene, frame, result) -> list[str]:
             iou = (mine & true).sum() / (mine | true).sum()
             if iou < 0.9:
                 found.append(f"{name} IoU {iou:.3f}")
-    support = {entry["id"]: entry["on"] for entry in result.scene["objects"] if "on" in entry}
-    touching = {tuple(sorted(p)) for p in result.scene["touching"]} | {tuple(sorted(p)) for p in support.items()}
+    touching, support = scene_graph(result)
     if touching != set(scene.touching) or support != scene.support:
         found.append("graph")
     return found

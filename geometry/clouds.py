@@ -27,13 +27,18 @@ def check_points(points: np.ndarray, what: str = "cloud") -> np.ndarray:
     return array
 
 
+def load_npz(path: Path) -> np.lib.npyio.NpzFile:
+    """Open the .npz file at ``path`` (no pickles), or raise CloudError saying it is not readable."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise CloudError(f"{path}: not a readable .npz file ({error})") from None
+
+
 def read_labelled_cloud(path: str | Path) -> dict[str, np.ndarray]:
     """Read a labelled scene cloud (.npz with points, labels, names) into {object name: (N, 3) points}."""
     path = Path(path)
-    try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise CloudError(f"{path}: not a readable .npz file ({error})") from None
+    data = load_npz(path)
     missing = {"points", "labels", "names"} - set(data.files)
     if missing:
         raise CloudError(f"{path}: the .npz lacks {', '.join(sorted(missing))}")
@@ -49,11 +54,17 @@ def read_labelled_cloud(path: str | Path) -> dict[str, np.ndarray]:
     return {name: points[labels == index] for index, name in enumerate(names) if (labels == index).any()}
 
 
-def write_labelled_cloud(path: str | Path, clouds: Mapping[str, np.ndarray]) -> None:
-    """Write {object name: (N, 3) points} as a labelled scene cloud (.npz)."""
+def stack_clouds(clouds: Mapping[str, np.ndarray]) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """The names of ``clouds``, their points checked and concatenated, and each point's index into the names."""
     names = list(clouds)
     points = np.concatenate([check_points(clouds[name], name) for name in names])
     labels = np.concatenate([np.full(len(clouds[name]), index) for index, name in enumerate(names)])
+    return names, points, labels
+
+
+def write_labelled_cloud(path: str | Path, clouds: Mapping[str, np.ndarray]) -> None:
+    """Write {object name: (N, 3) points} as a labelled scene cloud (.npz)."""
+    names, points, labels = stack_clouds(clouds)
     np.savez_compressed(path, points=points, labels=labels, names=np.array(names))
 
 
@@ -62,7 +73,7 @@ def read_object_cloud(path: str | Path) -> np.ndarray:
     import open3d as o3d  # imported here: reading a .npz must not need open3d
 
     path = Path(path)
-    if path.suffix.lower() not in OBJECT_SUFFIXES:
+    if path.suffix.lower() not in CLOUD_SUFFIXES:
         raise CloudError(f"{path}: not a PLY or PCD file")
     if not path.is_file():
         raise CloudError(f"{path}: no such file")
@@ -70,8 +81,8 @@ def read_object_cloud(path: str | Path) -> np.ndarray:
     return check_points(np.asarray(cloud.points), str(path))
 
 
-#: File suffixes read as one object's cloud.
-OBJECT_SUFFIXES = (".ply", ".pcd")
+#: Suffixes of the point-cloud files open3d reads here (PLY, PCD): one object's cloud, or a whole frame.
+CLOUD_SUFFIXES = (".ply", ".pcd")
 
 
 def read_clouds(paths: Sequence[str | Path]) -> dict[str, np.ndarray]:

@@ -33,7 +33,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
-from geometry.supervoxels import Supervoxels
+from geometry.supervoxels import SupervoxelParams, Supervoxels
 from reasoner.errors import CloudError
 
 
@@ -94,13 +94,16 @@ def convex_connections(sv: Supervoxels, voxel_resolution: float, seed_resolution
     return convex & ok
 
 
-def lccp(sv: Supervoxels, voxel_resolution: float = 0.0075, seed_resolution: float = 0.03,
-         params: LCCPParams = LCCPParams()) -> np.ndarray:
-    """(S,) segment index (0, 1, ...) of each supervoxel; pass the resolutions the supervoxels were made with."""
+def lccp(sv: Supervoxels, voxel_resolution: float = SupervoxelParams.voxel_resolution,
+         seed_resolution: float = SupervoxelParams.seed_resolution, params: LCCPParams = LCCPParams(),
+         convex: np.ndarray | None = None) -> np.ndarray:
+    """(S,) segment index (0, 1, ...) of each supervoxel; pass the resolutions the supervoxels were made with, and
+    ``convex`` if ``convex_connections`` of these arguments is already known."""
     count = len(sv)
     if count == 0:
         return np.zeros(0, dtype=int)
-    convex = convex_connections(sv, voxel_resolution, seed_resolution, params)
+    if convex is None:
+        convex = convex_connections(sv, voxel_resolution, seed_resolution, params)
     edges = sv.adjacency
     valid = convex.copy()
     if params.use_extended_convexity and len(edges):
@@ -123,9 +126,7 @@ def _merge_small_segments(segments: np.ndarray, edges: np.ndarray, min_size: int
     segments = segments.copy()
     for _ in range(len(segments)):  # each pass removes at least one segment, or stops
         sizes = np.bincount(segments)
-        a, b = segments[edges[:, 0]], segments[edges[:, 1]]
-        across = a != b
-        pairs = np.unique(np.column_stack([np.r_[a[across], b[across]], np.r_[b[across], a[across]]]), axis=0)
+        pairs, _ = segment_adjacency(segments, edges)
         merged_into: dict[int, int] = {}
         filtered: set[int] = set()
         for label in np.unique(pairs[:, 0]) if len(pairs) else []:
@@ -147,6 +148,17 @@ def _merge_small_segments(segments: np.ndarray, edges: np.ndarray, min_size: int
                 target = merged_into[target]
             segments[segments == label] = target
     return segments
+
+
+def segment_adjacency(segment_of_sv: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Adjacent segment pairs (both directions, sorted) and the number of supervoxel adjacencies ``edges`` between
+    them."""
+    a, b = segment_of_sv[edges[:, 0]], segment_of_sv[edges[:, 1]]
+    across = a != b
+    pairs = np.column_stack([np.r_[a[across], b[across]], np.r_[b[across], a[across]]])
+    if len(pairs) == 0:
+        return np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int)
+    return np.unique(pairs, axis=0, return_counts=True)
 
 
 def _renumber(segments: np.ndarray) -> np.ndarray:

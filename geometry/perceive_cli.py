@@ -94,11 +94,9 @@ def run(args: argparse.Namespace) -> int:
 def plot_scene(result, observation, path: str | Path) -> None:
     """Draw the segments (one colour each; image layout for a depth image, else the camera's projection) with the
     touching graph over them: a line per touching pair, an arrow from each object to its support."""
-    import matplotlib
+    from geometry.plot import _pyplot, _save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     points = observation.points
     labels = result.point_labels
     colours = plt.get_cmap("tab20")(np.arange(len(result.ids)) % 20)
@@ -138,6 +136,4 @@ def plot_scene(result, observation, path: str | Path) -> None:
     axes.set_title(f"{result.scene['name']}: segments, touching (lines) and support (arrows)")
     axes.set_xticks([])
     axes.set_yticks([])
-    figure.tight_layout()
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save(figure, path)

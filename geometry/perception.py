@@ -31,6 +31,7 @@ from typing import Mapping
 
 import numpy as np
 
+from geometry.clouds import CLOUD_SUFFIXES, load_npz
 from geometry.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.lccp import LCCPParams, convex_connections, lccp
 from geometry.plane import DEFAULT_ITERATIONS, Plane, fit_plane
@@ -83,8 +84,6 @@ class Observation:
     points: np.ndarray
     colors: np.ndarray | None = None
     shape: tuple[int, int] | None = None
-    names: tuple[str, ...] | None = None  # a labelled .npz's names, one per label value
-    labels: np.ndarray | None = None  # a labelled .npz's labels, one per point
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,6 +99,14 @@ class Perception:
     plane: Plane
     up: np.ndarray
     timings: dict[str, float]
+
+
+def scene_graph(result: Perception) -> tuple[set[tuple[str, str]], dict[str, str]]:
+    """The whole touching graph of ``result`` (sorted pairs, the support pairs that ``scene["touching"]`` leaves out
+    included) and its supports {object: the object it is on}."""
+    support = {entry["id"]: entry["on"] for entry in result.scene["objects"] if "on" in entry}
+    touching = {tuple(sorted(pair)) for pair in result.scene["touching"]} | {tuple(sorted(p)) for p in support.items()}
+    return touching, support
 
 
 def _pose(camera_pose) -> np.ndarray | None:
@@ -144,7 +151,8 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     timings["supervoxels"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    segment_of_sv = lccp(sv, sv_params.voxel_resolution, sv_params.seed_resolution, params.lccp)
+    convex = convex_connections(sv, sv_params.voxel_resolution, sv_params.seed_resolution, params.lccp)
+    segment_of_sv = lccp(sv, sv_params.voxel_resolution, sv_params.seed_resolution, params.lccp, convex=convex)
     timings["lccp"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -152,7 +160,6 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     timings["plane"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    convex = convex_connections(sv, sv_params.voxel_resolution, sv_params.seed_resolution, params.lccp)
     object_of_voxel = split_table(sv, segment_of_sv, camera_plane, sv_params.voxel_resolution, params.table,
                                   convex, params.weak_links)
     segment = np.append(object_of_voxel, -1)[sv.voxel_of_point]
@@ -263,24 +270,18 @@ def read_observation(path: str | Path, camera_pose=None, intrinsics: str | Path 
         raise CloudError(f"{path}: no such file")
     pose = _pose(camera_pose)
     suffix = path.suffix.lower()
-    names = labels = None
     shape = None
     colors = None
     if suffix == ".npz":
-        try:
-            data = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as error:
-            raise CloudError(f"{path}: not a readable .npz file ({error})") from None
+        data = load_npz(path)
         if "points" not in data.files:
             raise CloudError(f"{path}: the .npz has no points")
         points = np.asarray(data["points"], dtype=float)
         if points.ndim != 2 or points.shape[1:] != (3,):
             raise CloudError(f"{path}: points must be an N x 3 array, got shape {points.shape}")
-        if "labels" in data.files and "names" in data.files:
-            labels, names = np.asarray(data["labels"]), tuple(str(n) for n in data["names"])
         if "colors" in data.files:
             colors = np.asarray(data["colors"], dtype=float)
-    elif suffix in (".ply", ".pcd"):
+    elif suffix in CLOUD_SUFFIXES:
         cloud = o3d.io.read_point_cloud(str(path), remove_nan_points=False, remove_infinite_points=False)
         points = np.asarray(cloud.points, dtype=float)
         if cloud.has_colors():
@@ -321,7 +322,7 @@ def read_observation(path: str | Path, camera_pose=None, intrinsics: str | Path 
     if pose is not None:
         inverse = np.linalg.inv(pose)
         points = points @ inverse[:3, :3].T + inverse[:3, 3]
-    return Observation(points=points, colors=colors, shape=shape, names=names, labels=labels)
+    return Observation(points=points, colors=colors, shape=shape)
 
 
 def read_label_source(path: str | Path, count: int, names_path: str | Path | None = None

@@ -11,7 +11,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from geometry.clouds import check_points
+from geometry.clouds import stack_clouds
 
 
 def _vector(value: Sequence[float], what: str) -> np.ndarray:
@@ -70,9 +70,7 @@ def visible_from(clouds: Mapping[str, np.ndarray], camera: Sequence[float]) -> d
     import open3d as o3d
 
     camera = _vector(camera, "camera")
-    names = list(clouds)
-    points = np.concatenate([check_points(clouds[name], name) for name in names])
-    labels = np.concatenate([np.full(len(clouds[name]), index) for index, name in enumerate(names)])
+    names, points, labels = stack_clouds(clouds)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     diameter = np.linalg.norm(points.max(axis=0) - points.min(axis=0))
     _, kept = cloud.hidden_point_removal(camera, diameter * 100)

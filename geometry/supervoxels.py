@@ -55,6 +55,7 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
+from geometry.voxels import cell_numbers
 from reasoner.errors import CloudError
 
 
@@ -148,7 +149,7 @@ def _voxelise(points, colors, finite, resolution):
     corner = _adjacency_octree_corner(points[valid], resolution)
     keys = np.floor((points[valid] - corner) / resolution).astype(np.int64) + 1  # +1: a margin for the offsets
     dims = keys.max(axis=0) + 2
-    codes = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    codes = cell_numbers(keys, dims)
     unique, inverse = np.unique(codes, return_inverse=True)
     count = len(unique)
     # The 26-neighbourhood plus the voxel itself, as OctreePointCloudAdjacency::computeNeighbors finds it.
@@ -332,7 +333,8 @@ def _expand(centroids, normals, colors, adjacency, seeds, params):
         picked = np.flatnonzero(cross)
         source, voxel = sources[picked], targets[picked]
         helper, holder = source_owner[picked], target_owner[picked]
-        cost = _pair_distance(params, _pack(sv_normal, sv_centroid, sv_color), packed, helper, voxel)
+        helpers = _pack(sv_normal, sv_centroid, sv_color)
+        cost = _pair_distance(params, helpers, packed, helper, voxel)
         beats = cost < distance[voxel]
         # PCL lets the helpers expand in turn. A voxel taken by an earlier helper before its holder's turn is no
         # longer the holder's to expand from; two passes of this rule follow the turn order to second order
@@ -355,7 +357,7 @@ def _expand(centroids, normals, colors, adjacency, seeds, params):
             again = (owner[columns] == owner[rows]) & ~taken_early[columns] & (columns != rows)
             rows = np.unique(rows[again])
             back = owner[rows]
-            back_cost = _pair_distance(params, _pack(sv_normal, sv_centroid, sv_color), packed, back, rows)
+            back_cost = _pair_distance(params, helpers, packed, back, rows)
             keep = back_cost < distance[rows]
             voxel = np.concatenate([voxel, rows[keep]])
             helper = np.concatenate([helper, back[keep]])

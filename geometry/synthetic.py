@@ -64,10 +64,10 @@ class Camera:
     cx: float = 319.5
     cy: float = 239.5
 
-    @property
-    def intrinsic_matrix(self) -> np.ndarray:
-        """The 3 x 3 pinhole matrix K (pixels)."""
-        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
+    def pixel_rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(H, W) camera-frame x and y of each pixel's ray at unit depth: ``(u - cx) / fx`` and ``(v - cy) / fy``."""
+        v, u = np.mgrid[0:self.height, 0:self.width]
+        return (u - self.cx) / self.fx, (v - self.cy) / self.fy
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,10 +83,9 @@ class Frame:
 
     def points_camera(self) -> np.ndarray:
         """(H*W, 3) points in the camera frame, row-major pixel order, NaN where no surface."""
-        camera = self.camera
-        v, u = np.mgrid[0:camera.height, 0:camera.width]
+        x, y = self.camera.pixel_rays()
         z = np.where(self.depth > 0, self.depth, np.nan)
-        points = np.stack([(u - camera.cx) / camera.fx * z, (v - camera.cy) / camera.fy * z, z], axis=-1)
+        points = np.stack([x * z, y * z, z], axis=-1)
         return points.reshape(-1, 3)
 
     def points_world(self) -> np.ndarray:
@@ -150,8 +149,8 @@ def render(shapes: Sequence[Shape], camera: Camera = Camera(), table: tuple[floa
         raise CloudError("synthetic: shape names must be unique and not 'table'")
     scene = o3d.t.geometry.RaycastingScene()
     ids = [scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh)) for mesh in meshes]
-    v, u = np.mgrid[0:camera.height, 0:camera.width]
-    directions = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones(u.shape)], -1)
+    x, y = camera.pixel_rays()
+    directions = np.stack([x, y, np.ones(x.shape)], -1)
     world = directions.reshape(-1, 3) @ camera.pose[:3, :3].T  # z component 1 in the camera: t is the depth
     origins = np.broadcast_to(camera.pose[:3, 3], world.shape)
     rays = o3d.core.Tensor(np.hstack([origins, world]).astype(np.float32))

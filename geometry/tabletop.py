@@ -34,11 +34,13 @@ heights are signed distances to the table plane (positive on the camera's side).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
+from geometry.lccp import segment_adjacency
 from geometry.plane import DEFAULT_DISTANCE, Plane
 from geometry.supervoxels import Supervoxels
 from geometry.weak_links import WeakLinkParams, split_weak_links
@@ -74,12 +76,12 @@ class TabletopParams:
             raise CloudError("tabletop: min_segment_size must be a non-negative whole number of supervoxels")
 
 
-def table_segments(sv: Supervoxels, segment_of_sv: np.ndarray, plane: Plane, plane_distance: float,
+def table_segments(segment_of_sv: np.ndarray, owner: np.ndarray, height: np.ndarray, plane_distance: float,
                    table_fraction: float) -> np.ndarray:
-    """The LCCP segments with at least ``table_fraction`` of their voxels within ``plane_distance`` of ``plane``."""
-    owned = sv.voxel_owner >= 0
-    voxel_segment = segment_of_sv[sv.voxel_owner[owned]]
-    on_plane = np.abs(plane.signed_distance(sv.voxel_centroids[owned])) <= plane_distance
+    """The LCCP segments with at least ``table_fraction`` of their voxels within ``plane_distance`` of the plane;
+    ``owner`` and ``height`` give the supervoxel and the signed plane distance of each owned voxel."""
+    voxel_segment = segment_of_sv[owner]
+    on_plane = np.abs(height) <= plane_distance
     total = np.bincount(voxel_segment, minlength=int(segment_of_sv.max()) + 1)
     inliers = np.bincount(voxel_segment, weights=on_plane, minlength=len(total))
     return np.flatnonzero((total > 0) & (inliers >= table_fraction * total))
@@ -93,14 +95,14 @@ def split_table(sv: Supervoxels, segment_of_sv: np.ndarray, plane: Plane, voxel_
     ``segment_of_sv`` is LCCP's result, ``plane`` the table plane in the camera frame; with ``convex`` (LCCP's
     convex connections of ``sv.adjacency``) the objects are also split at weak links before the feet merge."""
     count = len(sv)
-    table_segs = table_segments(sv, segment_of_sv, plane, params.plane_distance, params.table_fraction)
-    if len(table_segs) == 0:
-        raise CloudError(f"no table plane: no segment has {params.table_fraction:.0%} of its voxels within "
-                         f"{params.plane_distance} m of the dominant plane")
     owned = sv.voxel_owner >= 0
     owner = sv.voxel_owner[owned]
     height = plane.signed_distance(sv.voxel_centroids[owned])
-    median = _group_quantile(owner, height, count, 0.5)
+    table_segs = table_segments(segment_of_sv, owner, height, params.plane_distance, params.table_fraction)
+    if len(table_segs) == 0:
+        raise CloudError(f"no table plane: no segment has {params.table_fraction:.0%} of its voxels within "
+                         f"{params.plane_distance} m of the dominant plane")
+    (median,) = _group_quantiles(owner, height, count, [0.5])
     normal_angle = np.degrees(np.arccos(np.clip(sv.normals @ np.asarray(plane.normal), -1.0, 1.0)))
     in_table_segment = np.isin(segment_of_sv, table_segs)
     flat = (median <= params.plane_distance) & ~(normal_angle > params.table_angle)  # NaN normals: flat
@@ -120,10 +122,11 @@ def split_table(sv: Supervoxels, segment_of_sv: np.ndarray, plane: Plane, voxel_
     if convex is not None:
         component = split_weak_links(component, edges, convex, weak_links or WeakLinkParams())
     foot_height = 4.0 * voxel_resolution if params.foot_height is None else params.foot_height
-    above = owner[~table[owner]]
-    component = _merge_feet(component, edges, above, height[~table[owner]], params.foot_quantile, foot_height)
+    off_table = ~table[owner]
+    above, above_height = owner[off_table], height[off_table]
+    component = _merge_feet(component, edges, above, above_height, params.foot_quantile, foot_height)
     # What is left on the plane (or below it: the table's own edge faces) is table, as LCCP's table segments are.
-    level = np.bincount(component[above], weights=height[~table[owner]] <= params.plane_distance,
+    level = np.bincount(component[above], weights=above_height <= params.plane_distance,
                         minlength=int(component.max()) + 1)
     flat_components = np.flatnonzero(level >= params.table_fraction * np.bincount(component[above],
                                                                                   minlength=len(level)))
@@ -134,7 +137,7 @@ def split_table(sv: Supervoxels, segment_of_sv: np.ndarray, plane: Plane, voxel_
         # edge of a top face), cut off from their surface by the gaps between the rays.
         sizes = np.bincount(component)
         isolated = np.setdiff1d(np.flatnonzero((sizes > 0) & (sizes <= params.min_segment_size)),
-                                _component_edges(component, edges)[0][:, 0])
+                                segment_adjacency(component, edges)[0][:, 0])
         component[np.isin(component, isolated[isolated > 0])] = -1
     labels = np.unique(component[component > 0])
     renumber = np.zeros(int(component.max()) + 2, dtype=int)
@@ -145,28 +148,22 @@ def split_table(sv: Supervoxels, segment_of_sv: np.ndarray, plane: Plane, voxel_
     return voxel_object
 
 
-def _group_quantile(group: np.ndarray, values: np.ndarray, count: int, q: float) -> np.ndarray:
-    """(count,) the ``q`` quantile of ``values`` within each group (NaN for an empty group); sort-based, as numpy
-    has no grouped quantile."""
+def _group_quantiles(group: np.ndarray, values: np.ndarray, count: int, quantiles: Sequence[float]
+                     ) -> list[np.ndarray]:
+    """For each of ``quantiles``, the (count,) quantile of ``values`` within each group (NaN for an empty group);
+    one sort serves them all, as numpy has no grouped quantile."""
     order = np.lexsort((values, group))
     sorted_group, sorted_values = group[order], values[order]
     starts = np.searchsorted(sorted_group, np.arange(count))
     ends = np.searchsorted(sorted_group, np.arange(count), side="right")
-    result = np.full(count, np.nan)
     filled = ends > starts
-    pick = starts[filled] + np.floor(q * (ends[filled] - starts[filled] - 1)).astype(int)
-    result[filled] = sorted_values[pick]
-    return result
-
-
-def _component_edges(component: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Adjacent component pairs (both directions) and the number of supervoxel adjacencies between them."""
-    a, b = component[edges[:, 0]], component[edges[:, 1]]
-    across = a != b
-    pairs = np.column_stack([np.r_[a[across], b[across]], np.r_[b[across], a[across]]])
-    if len(pairs) == 0:
-        return np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int)
-    return np.unique(pairs, axis=0, return_counts=True)
+    results = []
+    for q in quantiles:
+        result = np.full(count, np.nan)
+        pick = starts[filled] + np.floor(q * (ends[filled] - starts[filled] - 1)).astype(int)
+        result[filled] = sorted_values[pick]
+        results.append(result)
+    return results
 
 
 def _merge_feet(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, voxel_height: np.ndarray,
@@ -177,11 +174,11 @@ def _merge_feet(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, 
     ``voxel_height`` list the objects' voxels)."""
     component = component.copy()
     for _ in range(int(component.max()) + 1):
-        top = _group_quantile(component[voxel_sv], voxel_height, int(component.max()) + 1, quantile)
-        bottom = _group_quantile(component[voxel_sv], voxel_height, int(component.max()) + 1, 1.0 - quantile)
+        top, bottom = _group_quantiles(component[voxel_sv], voxel_height, int(component.max()) + 1,
+                                       [quantile, 1.0 - quantile])
         labels = np.flatnonzero(top - bottom <= foot_height)
         labels = labels[labels > 0]
-        pairs, shared = _component_edges(component, edges)
+        pairs, shared = segment_adjacency(component, edges)
         merged = False
         for label in labels[np.argsort(top[labels])]:  # lowest first
             mine = (pairs[:, 0] == label) & (pairs[:, 1] > 0)
@@ -201,7 +198,7 @@ def _merge_small(component: np.ndarray, edges: np.ndarray, min_size: int) -> np.
     component = component.copy()
     for _ in range(int(component.max()) + 1):
         sizes = np.bincount(component)
-        pairs, _ = _component_edges(component, edges)
+        pairs, _ = segment_adjacency(component, edges)
         small = [label for label in np.unique(pairs[:, 0]) if label > 0 and sizes[label] <= min_size] \
             if len(pairs) else []
         if not small:

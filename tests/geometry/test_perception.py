@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from geometry.perception import Perception, perceive, read_observation
+from geometry.perception import perceive, read_observation, scene_graph
 from geometry.synthetic import Camera, known_scenes, look_at, render, write_depth_image
 from reasoner.errors import CloudError
 
@@ -38,12 +38,6 @@ def perceived(request):
     return scene, frame, result
 
 
-def _graph(result: Perception):
-    support = {entry["id"]: entry["on"] for entry in result.scene["objects"] if "on" in entry}
-    touching = {tuple(sorted(pair)) for pair in result.scene["touching"]} | {tuple(sorted(p)) for p in support.items()}
-    return touching, support
-
-
 def test_every_object_is_one_segment_with_iou_at_least_0_9(perceived):
     scene, frame, result = perceived
     truth = frame.labels.reshape(-1)
@@ -55,7 +49,7 @@ def test_every_object_is_one_segment_with_iou_at_least_0_9(perceived):
 
 def test_touching_graph_and_supports_equal_the_truth(perceived):
     scene, _, result = perceived
-    touching, support = _graph(result)
+    touching, support = scene_graph(result)
     assert touching == set(scene.touching)
     assert support == scene.support
 
