@@ -77,8 +77,8 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from geometry.transforms import unit_vector
-from geometry.voxels import (DEFAULT_VOXEL, Voxels, bounds, check_grid, checked_voxelise, in_box, kd_tree,
-                             local_planes, plane_fit, voxelise_near)
+from geometry.voxels import (DEFAULT_VOXEL, Voxels, bounds, check_grid, check_voxel, checked_voxelise, in_box,
+                             kd_tree, local_planes, plane_fit, voxelise_near)
 from reasoner.errors import CloudError
 
 #: Space the hand needs around the main object, metres: neighbours closer than this are considered.
@@ -571,8 +571,7 @@ def _nearest(voxels: Voxels, points: np.ndarray, radius: float, depth: float,
 def _check_parameters(radius: float, voxel: float, k: int, samples: int, rim: float) -> None:
     if not (np.isfinite(radius) and radius > 0):
         raise CloudError(f"the radius must be a positive number of metres, got {radius}")
-    if not (np.isfinite(voxel) and voxel > 0):
-        raise CloudError(f"the voxel size must be a positive number of metres, got {voxel}")
+    check_voxel(voxel)
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
         raise CloudError(f"k must be a positive whole number of clusters, got {k}")
     if not isinstance(samples, (int, np.integer)) or samples < 1:

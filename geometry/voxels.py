@@ -65,11 +65,16 @@ def bounds(points: np.ndarray, what: str = "cloud") -> tuple[np.ndarray, np.ndar
 
 def voxelise(points: np.ndarray, voxel: float = DEFAULT_VOXEL, what: str = "cloud") -> Voxels:
     """Voxelise one object's ``points`` (N, 3, metres) with cubic voxels of edge ``voxel`` metres."""
+    check_voxel(voxel)
     points, low, high = bounds(points, what)
-    if not (np.isfinite(voxel) and voxel > 0):
-        raise CloudError(f"{what}: the voxel size must be a positive number of metres, got {voxel}")
     check_grid(low, high, voxel, what)
     return checked_voxelise(points, low, voxel)
+
+
+def check_voxel(voxel: float) -> None:
+    """Raise CloudError unless ``voxel`` is a positive, finite number of metres."""
+    if not (np.isfinite(voxel) and voxel > 0):
+        raise CloudError(f"the voxel size must be a positive number of metres, got {voxel}")
 
 
 def check_grid(low: np.ndarray, high: np.ndarray, voxel: float, what: str = "cloud") -> None:

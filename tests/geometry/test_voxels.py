@@ -97,3 +97,10 @@ def test_a_box_that_meets_no_cell_gives_none():
 def test_a_cloud_wider_than_cell_numbers_reach_is_a_cloud_error_not_wrapped_cells():
     with pytest.raises(CloudError, match="^wide: the cloud is 1e[+]20 m wide, too wide for voxels of 0.005 m$"):
         voxelise(np.array([[0.0, 0, 0], [1e20, 0, 0]]), 0.005, "wide")
+
+
+@pytest.mark.parametrize("voxel", [0.0, -0.005, float("nan"), float("inf")])
+def test_a_voxel_size_that_is_not_a_positive_number_of_metres_is_a_cloud_error(voxel):
+    points = box_surface((0.1, 0.1, 0.1), (0, 0, 0), 500, 0)
+    with pytest.raises(CloudError, match=f"^the voxel size must be a positive number of metres, got {voxel}$"):
+        voxelise(points, voxel)
