@@ -59,7 +59,8 @@ def bounds(points: np.ndarray, what: str = "cloud") -> tuple[np.ndarray, np.ndar
     points = check_points(points, what)
     low, high = _corners(points)
     if (high - low).max() == 0:
-        raise CloudError(f"{what}: all {len(points)} points are identical")
+        raise CloudError(f"{what}: the cloud is a single point" if len(points) == 1
+                         else f"{what}: all {len(points)} points are identical")
     return points, low, high
 
 
@@ -97,13 +98,18 @@ def voxelise_near(points: np.ndarray, low: np.ndarray, voxel: float, box_low: np
     ``points``. They are a subsequence of all the cloud's voxels, each bit for bit the same: a large neighbour (a
     table) is needed only near the main object.
     """
-    cells = _cells(points, low, voxel)
     origin = low - voxel * 0.5
     first = np.maximum(np.floor((box_low - origin) / voxel), 0)  # no cell lies below 0
-    keep = in_box(cells, first, np.floor((box_high - origin) / voxel))
+    last = np.floor((box_high - origin) / voxel)
+    # Cells only for the points near the box (a voxel of margin keeps every point whose cell meets it), and then the
+    # exact test on them: a table's crop reads its whole cloud once instead of three times.
+    near = np.flatnonzero(in_box(points, origin + (first - 1) * voxel, origin + (last + 2) * voxel))
+    cells = _cells(points[near], low, voxel)
+    keep = in_box(cells, first, last)
     if not keep.any():
         return None
-    return _voxels(points, points[keep], cells[keep] - first.astype(np.int64))  # first <= a cell: no overflow
+    near = near[keep]
+    return _voxels(points, points[near], cells[keep] - first.astype(np.int64))  # first <= a cell: no overflow
 
 
 def _cells(points: np.ndarray, low: np.ndarray, voxel: float) -> np.ndarray:
@@ -214,7 +220,10 @@ def local_planes(points: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.nd
     count = min(neighbours, len(points))
     if count < 3:
         return np.tile([0.0, 0.0, 1.0], (len(points), 1)), np.zeros((len(points), 3))
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    # Centred first: open3d sums squares in one pass, which loses every digit of a covariance far from the origin
+    # (a scene a kilometre away gives random normals); differences, and so the fits, do not change.
+    centre = np.array([points[:, axis].mean() for axis in range(3)])
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points - centre))
     search = o3d.geometry.KDTreeSearchParamKNN(count)
     cloud.estimate_covariances(search)
     cloud.estimate_normals(search)

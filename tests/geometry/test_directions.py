@@ -79,6 +79,18 @@ def test_object_between_two_others_on_a_table():
     assert not result.is_forbidden(UP)
 
 
+@pytest.mark.parametrize("scene, main", [(two_cubes, "green"), (sphere_on_box_one_camera, "sphere"),
+                                         (between_two_on_table, "main")])
+def test_a_scene_a_thousand_kilometres_from_the_origin_gets_the_same_answer(scene, main):
+    # open3d's covariances sum squares in one pass: uncentred, a scene 1e6 m out got random normals (free set 0).
+    clouds = scene()
+    near = approach_directions(clouds, main)
+    far = approach_directions({name: points + [1e6, -3e5, 2e5] for name, points in clouds.items()}, main)
+    assert np.array_equal(far.forbidden, near.forbidden)
+    for here, there in zip(near.neighbours, far.neighbours):
+        assert np.allclose(here.axes, there.axes, atol=1e-6)
+
+
 def test_rotating_and_translating_the_scene_rotates_the_answer(cubes):
     turn = Rotation.from_euler("zyx", [35, -20, 50], degrees=True)
     shift = np.array([0.4, -1.2, 0.7])
@@ -125,6 +137,7 @@ def test_a_closed_in_object_has_no_approach():
     (np.array([[0.0, 0.0, np.nan], [0.1, 0, 0], [0, 0.1, 0]]), "NaN or infinite"),
     (np.array([[0.0, 0.0, np.inf], [0.1, 0, 0], [0, 0.1, 0]]), "NaN or infinite"),
     (np.tile([0.2, 0.1, 0.0], (50, 1)), "all 50 points are identical"),
+    (np.array([[0.2, 0.1, 0.0]]), "^main: the cloud is a single point$"),
     (np.array([[0.0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0, 0, 0.05]]), "fewer than k = 8"),
     (np.array([[0.0, 0, 0], [1e17, 0, 0], [0, 0.1, 0]]), "1e[+]17 m wide, too wide for voxels of 0.005 m"),
 ])
@@ -138,6 +151,12 @@ def test_bad_neighbour_cloud_names_the_neighbour():
     clouds = {"main": box_surface((0.1, 0.1, 0.1), (0, 0, 0), 1000, 1), "bad": np.full((10, 3), np.nan)}
     with pytest.raises(CloudError, match="^bad: "):
         approach_directions(clouds, "main")
+
+
+def test_a_neighbour_lying_exactly_where_the_main_object_lies_is_a_cloud_error_naming_it():
+    cube = box_surface((0.1, 0.1, 0.1), (0, 0, 0), 2000, 1)
+    with pytest.raises(CloudError, match="^twin lies where the main object lies .*no direction points towards it$"):
+        approach_directions({"main": cube, "twin": cube.copy()}, "main")
 
 
 def test_main_not_in_the_clouds_is_a_cloud_error():
