@@ -12,6 +12,7 @@ import sys
 
 from geometry.clouds import read_clouds
 from geometry.directions import DEFAULT_K, DEFAULT_RADIUS, approach_directions
+from geometry.plot import check_plot_path, plot_directions, plot_two_objects
 from geometry.voxels import DEFAULT_VOXEL
 
 
@@ -34,13 +35,16 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help=f"k-means clusters per neighbour (default {DEFAULT_K})")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument("--plot", metavar="FILE.png",
-                        help="write a picture: Fig. 6 style for two objects, Figs. 8-10 style otherwise")
+                        help="write a picture: Fig. 6 style for two objects, Figs. 8-10 style otherwise (in the "
+                             "format the suffix names: .png, .pdf, .svg, ...)")
     parser.set_defaults(run=run)
     return parser
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compute and print the directions for ``args``; bad input raises CloudError."""
+    """Compute and print the directions for ``args``; bad input raises CloudError, a bad --plot OutputError."""
+    if args.plot is not None:
+        check_plot_path(args.plot)  # before the work: a bad name must not fail after the result is printed
     clouds = read_clouds(args.clouds)
     result = approach_directions(clouds, args.main, radius=args.radius, voxel=args.voxel, k=args.k)
     if args.json:
@@ -61,9 +65,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             a = result.approach
             print(f"approach: [{a[0]: .3f}, {a[1]: .3f}, {a[2]: .3f}]")
-    if args.plot:
-        from geometry.plot import plot_directions, plot_two_objects
-
+    if args.plot is not None:
         draw = plot_two_objects if len(clouds) == 2 else plot_directions
         print(f"plot: {draw(result, args.plot)}", file=sys.stderr if args.json else sys.stdout)
     return 0

@@ -4,18 +4,20 @@
 [--color RGB.png] [--depth-scale S] [--out SCENE.json] [--plot FILE.png]`` writes SCENE.json in the reasoner's format
 with ``clouds`` naming SCENE.npz beside it (labelled cloud: points in the output frame, one name per object), and
 optionally a picture of the segments coloured, with the touching graph drawn over them (lines; arrows for ``on``).
-Without ``--out`` the scene JSON is printed.
+Without ``--out`` the scene JSON is printed. The output paths are checked before any work: each must be a file in an
+existing directory, and none may be an input or another output.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from reasoner.errors import CloudError
+from reasoner.errors import CloudError, OutputError
 
 
 def register(subparsers) -> None:
@@ -24,8 +26,9 @@ def register(subparsers) -> None:
         "perceive", help="segment a point cloud or depth image into a scene (LCCP, touching and support)",
         description="Segment a PLY/PCD cloud, a labelled .npz or a depth image with LCCP and write the scene graph.")
     parser.add_argument("input", help="a .ply or .pcd cloud, a labelled .npz, or a depth image (.png, 16 bit)")
-    parser.add_argument("--camera-pose", help="camera-to-world 4 x 4 matrix: a .npy/.txt file or 16 numbers; "
-                                              "cloud files are then in the world frame, and so is the output")
+    parser.add_argument("--camera-pose", help="camera-to-world 4 x 4 matrix: a .npy/.txt file or 16 numbers "
+                                              "(row-major); cloud files are then in the world frame, and so is the "
+                                              "output")
     parser.add_argument("--labels", help="label source: a labelled .npz, an .npy or a label image (one integer "
                                          "per point or pixel, negative for unknown)")
     parser.add_argument("--label-names", help="JSON mapping from label to name, e.g. {\"3\": \"cup\"}")
@@ -38,62 +41,112 @@ def register(subparsers) -> None:
     parser.add_argument("--min-segment-size", type=int, default=2,
                         help="merge segments of at most this many supervoxels into a neighbour, in LCCP and "
                              "again after the table split (default 2)")
-    parser.add_argument("--out", help="scene JSON to write (its clouds go to the .npz of the same stem)")
-    parser.add_argument("--plot", help="PNG picture of the segments and the touching graph")
+    parser.add_argument("--out", help="scene JSON to write (not .npz: its clouds go to the .npz of the same stem)")
+    parser.add_argument("--plot", help="picture of the segments and the touching graph (PNG, or the format the "
+                                       "suffix names: .pdf, .svg, ...)")
     parser.set_defaults(run=run)
 
 
 def read_pose(text: str | None) -> np.ndarray | None:
-    """A camera pose from a .npy or text file, or 16 numbers separated by spaces or commas (row-major)."""
+    """A camera pose: a 4 x 4 matrix in a .npy or text file, or 16 numbers separated by spaces or commas (row-major).
+    A single word is a file name."""
     if text is None:
         return None
-    path = Path(text)
+    words = text.replace(",", " ").split()
+    if Path(text).exists() or len(words) == 1:
+        return _read_pose_file(Path(text))
     try:
-        if path.suffix == ".npy" and path.is_file():
-            pose = np.load(path, allow_pickle=False)
-        elif path.is_file():
-            pose = np.loadtxt(path)
-        else:
-            pose = np.array([float(v) for v in text.replace(",", " ").split()])
-    except (OSError, ValueError) as error:
-        raise CloudError(f"--camera-pose: not a 4 x 4 matrix ({error})") from None
-    pose = np.asarray(pose, dtype=float)
-    if pose.size != 16:
-        raise CloudError(f"--camera-pose: expected 16 numbers, got {pose.size}")
-    return pose.reshape(4, 4)
+        numbers = [float(word) for word in words]
+    except ValueError as error:
+        raise CloudError(f"--camera-pose: neither a file nor 16 numbers ({error})") from None
+    if len(numbers) != 16:
+        raise CloudError(f"--camera-pose: expected 16 numbers, got {len(numbers)}")
+    return np.array(numbers).reshape(4, 4)
+
+
+def _read_pose_file(path: Path) -> np.ndarray:
+    """The 4 x 4 matrix in the .npy or text file at ``path``, or raise CloudError saying why there is none."""
+    from geometry.clouds import check_file, load_npy
+
+    if check_file(path).suffix.lower() == ".npy":
+        pose = load_npy(path)
+    else:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # numpy's warning of an empty file: the shape below says it
+                pose = np.loadtxt(path, ndmin=2)
+        except (OSError, ValueError) as error:
+            raise CloudError(f"{path}: not a text file of numbers ({error})") from None
+    if pose.shape != (4, 4):
+        raise CloudError(f"{path}: expected a 4 x 4 matrix, got shape {pose.shape}")
+    return pose
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the perception pipeline on ``args.input`` and write or print the scene; return the exit code."""
-    from geometry.clouds import write_labelled_cloud
     from geometry.lccp import LCCPParams
     from geometry.perception import PerceptionParams, perceive_file
     from geometry.tabletop import TabletopParams
 
+    out, plot = check_outputs(args)
     params = PerceptionParams(lccp=LCCPParams(use_sanity_criterion=args.sanity == "on",
                                               min_segment_size=args.min_segment_size),
                               table=TabletopParams(min_segment_size=args.min_segment_size))
     result, observation = perceive_file(args.input, read_pose(args.camera_pose), args.labels, args.label_names,
                                         args.intrinsics, args.color, args.depth_scale, params)
-    scene = dict(result.scene)
-    if args.out:
-        out = Path(args.out)
-        clouds_path = out.with_suffix(".npz")
-        write_labelled_cloud(clouds_path, result.clouds)
-        scene["clouds"] = clouds_path.name
-        out.write_text(json.dumps(scene, indent=2) + "\n")
-        print(f"wrote {out} and {clouds_path} ({len(result.ids)} objects)")
+    if out is not None:
+        write_scene(out, result)
+        print(f"wrote {out} and {out.with_suffix('.npz')} ({len(result.ids)} objects)")
     else:
-        print(json.dumps(scene, indent=2))
-    if args.plot:
-        plot_scene(result, observation, args.plot)
-        print(f"wrote {args.plot}")
+        print(json.dumps(result.scene, indent=2))
+    if plot is not None:
+        plot_scene(result, observation, plot)
+        print(f"wrote {plot}")
     return 0
+
+
+def check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
+    """The scene JSON (``--out``; None: print the scene) and the picture (``--plot``) to write, or OutputError if
+    one cannot be written or would overwrite an input file or another output (the JSON's .npz included)."""
+    from geometry.clouds import check_output_path
+    from geometry.plot import check_plot_path
+
+    outputs: list[tuple[str, Path]] = []
+    if args.out is not None:
+        out = check_output_path(args.out, "--out")
+        if out.suffix.lower() == ".npz":
+            raise OutputError(f"{out}: --out names the scene JSON, whose clouds go to the .npz of the same stem; "
+                              "give it another suffix (.json)")
+        outputs += [("--out", out), ("the clouds of --out", check_output_path(out.with_suffix(".npz"), "--out"))]
+    if args.plot is not None:
+        outputs.append(("--plot", check_plot_path(args.plot)))
+    given = (args.input, args.camera_pose, args.labels, args.label_names, args.intrinsics, args.color)
+    taken = {Path(name).resolve(): f"the input {name}" for name in given if name}
+    for option, path in outputs:
+        if path.resolve() in taken:
+            raise OutputError(f"{path}: {option} would overwrite {taken[path.resolve()]}")
+        taken[path.resolve()] = option
+    paths = dict(outputs)
+    return paths.get("--out"), paths.get("--plot")
+
+
+def write_scene(out: Path, result) -> None:
+    """Write the scene of ``result`` (a Perception) to ``out`` with ``clouds`` naming the .npz of the same stem,
+    written beside it; OutputError if a file cannot be written."""
+    from geometry.clouds import write_labelled_cloud
+
+    clouds = out.with_suffix(".npz")
+    try:
+        write_labelled_cloud(clouds, result.clouds)
+        out.write_text(json.dumps({**result.scene, "clouds": clouds.name}, indent=2) + "\n")
+    except OSError as error:
+        raise OutputError(f"{error.filename or out}: cannot be written ({error.strerror or error})") from None
 
 
 def plot_scene(result, observation, path: str | Path) -> None:
     """Draw the segments (one colour each; image layout for a depth image, else the camera's projection) with the
-    touching graph over them: a line per touching pair, an arrow from each object to its support."""
+    touching graph over them: a line per touching pair, an arrow from each object to its support; write it to
+    ``path``."""
     from geometry.plot import _pyplot, _save
 
     plt = _pyplot()

@@ -23,6 +23,7 @@ every object.
 
 from __future__ import annotations
 
+import json
 import re
 import time
 from dataclasses import dataclass, field
@@ -31,7 +32,8 @@ from typing import Mapping
 
 import numpy as np
 
-from geometry.clouds import CLOUD_SUFFIXES, load_npz
+from geometry.clouds import (CLOUD_SUFFIXES, check_file, check_names, load_npy, load_npz, quiet_open3d,
+                             read_cloud_file, real_array)
 from geometry.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.lccp import LCCPParams, convex_connections, lccp
 from geometry.plane import DEFAULT_ITERATIONS, Plane, fit_plane
@@ -42,6 +44,10 @@ from reasoner.errors import CloudError
 
 TABLE = "table"
 _ID = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*")
+#: Largest deviation of a camera pose's rotation part R from orthonormal, per entry of R^T R - I. A pose written to
+#: 4 decimals is off by up to 5e-5 per entry, which moves R^T R up to 2 * sqrt(3) * 5e-5 = 1.7e-4 from the identity;
+#: 1e-3 allows for that and still rejects a scale off by more than 0.05 %.
+RIGID_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -110,14 +116,17 @@ def scene_graph(result: Perception) -> tuple[set[tuple[str, str]], dict[str, str
 
 
 def _pose(camera_pose) -> np.ndarray | None:
+    """``camera_pose`` as a float (4, 4) array (None stays None), or CloudError unless it is a rigid transform."""
     if camera_pose is None:
         return None
-    pose = np.asarray(camera_pose, dtype=float)
-    if pose.shape != (4, 4) or not np.isfinite(pose).all():
-        raise CloudError(f"camera pose: expected a finite 4 x 4 matrix, got shape {pose.shape}")
+    pose = real_array(camera_pose, "camera pose")
+    if pose.shape != (4, 4):
+        raise CloudError(f"camera pose: expected a 4 x 4 matrix, got shape {pose.shape}")
+    if not np.isfinite(pose).all():
+        raise CloudError("camera pose: the matrix has NaN or infinite values")
     rotation = pose[:3, :3]
-    if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6) or np.linalg.det(rotation) < 0 \
-            or not np.allclose(pose[3], [0, 0, 0, 1]):
+    if not np.allclose(rotation.T @ rotation, np.eye(3), rtol=0, atol=RIGID_TOLERANCE) \
+            or np.linalg.det(rotation) < 0 or not np.allclose(pose[3], [0, 0, 0, 1]):
         raise CloudError("camera pose: not a rigid transform (rotation part not orthonormal, or last row not 0 0 0 1)")
     return pose
 
@@ -131,7 +140,7 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     the optional label source; ``gravity`` (output frame) overrides minus the table normal."""
     timings: dict[str, float] = {}
     pose = _pose(camera_pose)
-    points = np.asarray(points, dtype=float)
+    points = real_array(points, "perceive")
     if points.ndim != 2 or points.shape[1] != 3:
         raise CloudError(f"perceive: expected an N x 3 array of points, got shape {points.shape}")
     if len(points) == 0:
@@ -144,6 +153,8 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
         if len(labels) != len(points) or not np.issubdtype(labels.dtype, np.integer):
             raise CloudError(f"labels: expected one integer per point ({len(points)}), got {labels.shape} "
                              f"of {labels.dtype}")
+    if label_names:
+        check_label_names(label_names, "label names")
 
     start = time.perf_counter()
     sv_params = params.supervoxels
@@ -245,6 +256,19 @@ def _names(groups: list[np.ndarray], labels: np.ndarray | None,
     return ids, names
 
 
+def check_label_names(label_names: Mapping[int, object], what: str) -> None:
+    """Raise CloudError (naming ``what``) unless every name of ``label_names`` is a non-empty string that does not make
+    an object the id the reasoner keeps for the robot's hand."""
+    from reasoner.scene import HAND_ID  # imported here: the reasoner's scene module needs rdflib
+
+    for label, name in label_names.items():
+        if not isinstance(name, str) or not name:
+            raise CloudError(f"{what}: the name of label {label} must be a non-empty string, got {name!r}")
+        if _identifier(name) == HAND_ID:
+            raise CloudError(f"{what}: label {label} is named {name!r}, but object id {HAND_ID!r} is kept for the "
+                             "robot's hand; rename it")
+
+
 def _identifier(label: str) -> str:
     """``label`` made into an object id matching [A-Za-z_][A-Za-z0-9_.-]*."""
     identifier = re.sub(r"[^A-Za-z0-9_.-]", "_", label)
@@ -255,116 +279,177 @@ def _identifier(label: str) -> str:
 
 # ---------------------------------------------------------------------------------------------------- inputs
 
-DEPTH_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg")
+#: Suffixes of the images open3d reads (PNG, JPEG): depth images, colour images, label images.
+DEPTH_SUFFIXES = (".png", ".jpg", ".jpeg")
 
 
 def read_observation(path: str | Path, camera_pose=None, intrinsics: str | Path | None = None,
                      color: str | Path | None = None, depth_scale: float = 1000.0,
                      depth_trunc: float = 1000.0) -> Observation:
-    """Read a PLY or PCD cloud, a labelled .npz, or a depth image (PNG etc. with open3d's intrinsic JSON, PrimeSense
-    defaults without one; ``depth_scale`` units per metre, zero pixels are missing) as a camera-frame Observation."""
-    import open3d as o3d
-
-    path = Path(path)
-    if not path.is_file():
-        raise CloudError(f"{path}: no such file")
+    """Read a PLY or PCD cloud, a labelled .npz, or a depth image (16-bit PNG with open3d's intrinsic JSON,
+    PrimeSense defaults without one; ``depth_scale`` units per metre, zero pixels are missing) as a camera-frame
+    Observation."""
+    path = check_file(path)
     pose = _pose(camera_pose)
     suffix = path.suffix.lower()
-    shape = None
-    colors = None
     if suffix == ".npz":
-        data = load_npz(path)
-        if "points" not in data.files:
-            raise CloudError(f"{path}: the .npz has no points")
-        points = np.asarray(data["points"], dtype=float)
-        if points.ndim != 2 or points.shape[1:] != (3,):
-            raise CloudError(f"{path}: points must be an N x 3 array, got shape {points.shape}")
-        if "colors" in data.files:
-            colors = np.asarray(data["colors"], dtype=float)
+        observation = _read_npz_observation(path)
     elif suffix in CLOUD_SUFFIXES:
-        cloud = o3d.io.read_point_cloud(str(path), remove_nan_points=False, remove_infinite_points=False)
-        points = np.asarray(cloud.points, dtype=float)
-        if cloud.has_colors():
-            colors = np.asarray(cloud.colors) * 255.0
+        cloud = read_cloud_file(path)
+        observation = Observation(points=np.asarray(cloud.points, dtype=float),
+                                  colors=np.asarray(cloud.colors) * 255.0 if cloud.has_colors() else None)
     elif suffix in DEPTH_SUFFIXES:
-        depth = np.asarray(o3d.io.read_image(str(path)))
-        if depth.ndim != 2:
-            raise CloudError(f"{path}: a depth image must have one channel, got shape {depth.shape}")
-        if not (depth > 0).any():
-            raise CloudError(f"{path}: the depth image has no valid (non-zero) pixel")
-        if intrinsics is None:
-            camera = o3d.camera.PinholeCameraIntrinsic(o3d.camera.PinholeCameraIntrinsicParameters.PrimeSenseDefault)
-        else:
-            camera = o3d.io.read_pinhole_camera_intrinsic(str(intrinsics))
-            if camera.width <= 0:
-                raise CloudError(f"{intrinsics}: not an open3d intrinsic JSON file")
-        if (camera.height, camera.width) != depth.shape:
-            raise CloudError(f"{path}: the depth image is {depth.shape[1]} x {depth.shape[0]}, the intrinsics "
-                             f"{camera.width} x {camera.height}")
-        cloud = o3d.geometry.PointCloud.create_from_depth_image(
-            o3d.geometry.Image(depth), camera, depth_scale=depth_scale, depth_trunc=depth_trunc,
-            project_valid_depth_only=False)
-        points = np.asarray(cloud.points, dtype=float)
-        points[(depth.reshape(-1) <= 0)] = np.nan
-        shape = depth.shape
-        if color is not None:
-            image = np.asarray(o3d.io.read_image(str(color)))
-            if image.shape[:2] != depth.shape or image.ndim != 3:
-                raise CloudError(f"{color}: the colour image must be H x W x 3 like the depth image {depth.shape}")
-            colors = image[..., :3].reshape(-1, 3).astype(float)
-        pose = None  # a depth image is in the camera frame whatever the pose
+        return _read_depth_observation(path, intrinsics, color, depth_scale, depth_trunc)  # camera frame by nature
     else:
-        raise CloudError(f"{path}: unknown input format {suffix!r} (expected .ply, .pcd, .npz or a depth image)")
+        raise CloudError(f"{path}: unknown input format {suffix!r} (expected .ply, .pcd, .npz or a depth image: "
+                         f"{', '.join(DEPTH_SUFFIXES)})")
+    if pose is None:
+        return observation
+    inverse = np.linalg.inv(pose)
+    return Observation(points=observation.points @ inverse[:3, :3].T + inverse[:3, 3], colors=observation.colors)
+
+
+def _read_npz_observation(path: Path) -> Observation:
+    """The points (N x 3) and optional colours (N x 3, 0-255) of the .npz file at ``path``."""
+    arrays = load_npz(path, ("points",), ("colors",))
+    points = real_array(arrays["points"], f"{path}: points")
+    if points.ndim != 2 or points.shape[1:] != (3,):
+        raise CloudError(f"{path}: points must be an N x 3 array, got shape {points.shape}")
     if len(points) == 0:
         raise CloudError(f"{path}: the cloud is empty")
-    if colors is not None and colors.shape != points.shape:
-        colors = None
-    if pose is not None:
-        inverse = np.linalg.inv(pose)
-        points = points @ inverse[:3, :3].T + inverse[:3, 3]
-    return Observation(points=points, colors=colors, shape=shape)
+    colors = arrays.get("colors")
+    if colors is not None:
+        colors = real_array(colors, f"{path}: colors")
+        if colors.shape != points.shape:
+            raise CloudError(f"{path}: colors must be N x 3 like the points {points.shape}, got shape {colors.shape}")
+        if not ((colors >= 0) & (colors <= 255)).all():
+            raise CloudError(f"{path}: colors must lie in 0-255 (red, green, blue)")
+    return Observation(points=points, colors=colors)
+
+
+def _read_depth_observation(path: Path, intrinsics: str | Path | None, color: str | Path | None,
+                            depth_scale: float, depth_trunc: float) -> Observation:
+    """The depth image at ``path`` (and the colour image ``color``) as camera-frame points, one per pixel, NaN where
+    the depth is zero."""
+    import open3d as o3d
+
+    if not (np.isfinite(depth_scale) and depth_scale > 0):
+        raise CloudError(f"depth scale: expected a positive number of depth units per metre, got {depth_scale}")
+    depth = _read_image(path)
+    if depth.dtype != np.uint16:
+        raise CloudError(f"{path}: a depth image must be 16-bit (got {8 * depth.dtype.itemsize}-bit)")
+    if depth.ndim != 2:
+        raise CloudError(f"{path}: a depth image must have one channel, got shape {depth.shape}")
+    if not (depth > 0).any():
+        raise CloudError(f"{path}: the depth image has no valid (non-zero) pixel")
+    camera = _camera(intrinsics)
+    if (camera.height, camera.width) != depth.shape:
+        raise CloudError(f"{path}: the depth image is {depth.shape[1]} x {depth.shape[0]}, the intrinsics "
+                         f"{camera.width} x {camera.height}")
+    cloud = o3d.geometry.PointCloud.create_from_depth_image(
+        o3d.geometry.Image(depth), camera, depth_scale=depth_scale, depth_trunc=depth_trunc,
+        project_valid_depth_only=False)
+    points = np.asarray(cloud.points, dtype=float)
+    points[(depth.reshape(-1) <= 0)] = np.nan
+    colors = None if color is None else _color_image(color, depth.shape)
+    return Observation(points=points, colors=colors, shape=depth.shape)
+
+
+def _read_image(path: str | Path) -> np.ndarray:
+    """The pixels of the PNG or JPEG image at ``path`` (open3d's reader), or raise CloudError if there are none."""
+    import open3d as o3d
+
+    path = check_file(path)
+    with quiet_open3d():
+        image = o3d.io.read_image(str(path))
+    if image.is_empty():
+        raise CloudError(f"{path}: not a readable image (open3d reads PNG and JPEG files)")
+    return np.asarray(image)
+
+
+def _color_image(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
+    """The colours (H * W, 3) of the colour image at ``path``, which must be as large as the depth image (H, W)."""
+    image = _read_image(path)
+    if image.ndim != 3 or image.shape[:2] != shape:
+        raise CloudError(f"{path}: the colour image must be H x W x 3 like the depth image {shape}, got shape "
+                         f"{image.shape}")
+    return image[..., :3].reshape(-1, 3).astype(float)
+
+
+def _camera(intrinsics: str | Path | None):
+    """open3d's pinhole camera read from the intrinsic JSON ``intrinsics``, or PrimeSense's defaults without one."""
+    import open3d as o3d
+
+    if intrinsics is None:
+        return o3d.camera.PinholeCameraIntrinsic(o3d.camera.PinholeCameraIntrinsicParameters.PrimeSenseDefault)
+    return _read_intrinsics(check_file(intrinsics))
+
+
+def _read_intrinsics(path: Path):
+    """open3d's pinhole intrinsic JSON at ``path`` (``width``, ``height``, ``intrinsic_matrix``: 9 numbers, column by
+    column) as open3d's camera, checked. Read here rather than by open3d, whose reader takes a file with a field
+    missing or malformed as fx = fy = 1, cx = cy = 0 and says nothing."""
+    import open3d as o3d
+
+    try:
+        fields = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise CloudError(f"{path}: not an open3d intrinsic JSON file ({error})") from None
+    if not isinstance(fields, dict):
+        raise CloudError(f"{path}: not an open3d intrinsic JSON file (no object of width, height, intrinsic_matrix)")
+    width, height, matrix = fields.get("width"), fields.get("height"), fields.get("intrinsic_matrix")
+    if not all(type(size) is int and size > 0 for size in (width, height)):
+        raise CloudError(f"{path}: width and height must be positive whole numbers of pixels, got {width!r} and "
+                         f"{height!r}")
+    if not (isinstance(matrix, list) and len(matrix) == 9 and all(type(v) in (int, float) for v in matrix)):
+        raise CloudError(f"{path}: intrinsic_matrix must be a list of 9 numbers (the 3 x 3 matrix column by column)")
+    fx, fy, cx, cy = matrix[0], matrix[4], matrix[6], matrix[7]
+    if not (np.isfinite(matrix).all() and fx > 0 and fy > 0):
+        raise CloudError(f"{path}: the focal lengths must be positive finite numbers of pixels, got fx {fx}, fy {fy}")
+    if matrix[2::3] != [0, 0, 1]:
+        raise CloudError(f"{path}: the matrix's last row must be 0 0 1, got {matrix[2::3]} (intrinsic_matrix lists "
+                         "the matrix column by column)")
+    if not (0 <= cx < width and 0 <= cy < height):
+        raise CloudError(f"{path}: the principal point ({cx}, {cy}) lies outside the {width} x {height} image")
+    return o3d.camera.PinholeCameraIntrinsic(width, height, fx, fy, cx, cy)
 
 
 def read_label_source(path: str | Path, count: int, names_path: str | Path | None = None
                       ) -> tuple[np.ndarray, dict[int, str] | None]:
     """Read a label source for ``count`` points: a labelled .npz (labels and names), an .npy or a label image (one
     integer per point or pixel), and optionally a JSON mapping {"label": "name"}."""
-    import json
-
-    import open3d as o3d
-
-    path = Path(path)
-    if not path.is_file():
-        raise CloudError(f"{path}: no such file")
+    path = check_file(path)
     names: dict[int, str] | None = None
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".npz":
-            data = np.load(path, allow_pickle=False)
-            if "labels" not in data.files:
-                raise CloudError(f"{path}: the .npz has no labels")
-            labels = np.asarray(data["labels"])
-            if "names" in data.files:
-                names = {i: str(n) for i, n in enumerate(data["names"])}
-        elif suffix == ".npy":
-            labels = np.load(path, allow_pickle=False)
-        elif suffix in DEPTH_SUFFIXES:
-            labels = np.asarray(o3d.io.read_image(str(path)))
-        else:
-            raise CloudError(f"{path}: unknown label format {suffix!r} (expected .npz, .npy or an image)")
-    except (OSError, ValueError) as error:
-        if isinstance(error, CloudError):
-            raise
-        raise CloudError(f"{path}: not a readable label file ({error})") from None
+    if suffix == ".npz":
+        arrays = load_npz(path, ("labels",), ("names",))
+        labels = arrays["labels"]
+        if "names" in arrays:
+            names = dict(enumerate(check_names(arrays["names"], str(path))))
+    elif suffix == ".npy":
+        labels = load_npy(path)
+    elif suffix in DEPTH_SUFFIXES:
+        labels = _read_image(path)
+    else:
+        raise CloudError(f"{path}: unknown label format {suffix!r} (expected .npz, .npy or an image)")
     if labels.size != count or not np.issubdtype(labels.dtype, np.integer):
         raise CloudError(f"{path}: expected {count} integer labels, got {labels.size} of {labels.dtype}")
+    if labels.max() > np.iinfo(np.int64).max:
+        raise CloudError(f"{path}: label {labels.max()} is too large (labels must fit a 64-bit integer)")
     if names_path is not None:
-        try:
-            mapping = json.loads(Path(names_path).read_text())
-            names = {int(key): str(value) for key, value in mapping.items()}
-        except (OSError, ValueError, AttributeError) as error:
-            raise CloudError(f"{names_path}: not a JSON mapping from label to name ({error})") from None
+        names = _read_label_names(check_file(names_path))
+    if names:
+        check_label_names(names, str(names_path or path))
     return labels.reshape(-1).astype(np.int64), names
+
+
+def _read_label_names(path: Path) -> dict[int, object]:
+    """The JSON mapping {"label": "name"} at ``path`` as {label: name}; the caller checks the names."""
+    try:
+        mapping = json.loads(path.read_text())
+        return {int(key): value for key, value in mapping.items()}
+    except (OSError, ValueError, AttributeError) as error:
+        raise CloudError(f"{path}: not a JSON mapping from label to name ({error})") from None
 
 
 def perceive_file(path: str | Path, camera_pose=None, labels: str | Path | None = None,

@@ -3,6 +3,7 @@
 Two styles: :func:`plot_directions`, like the paper's Figs. 8 to 10 (the clouds, every forbidden axis as a red arrow
 from the main object's centroid, the approach as a green arrow), and :func:`plot_two_objects`, like Fig. 6 (the near
 side in red, the distance histogram with the selected bins in red, and the arrows). Axes are in metres, cloud frame.
+A picture is written in the format its file's suffix names (PNG, PDF, SVG, ...: any that matplotlib writes).
 """
 
 from __future__ import annotations
@@ -11,14 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
+from geometry.clouds import check_output_path
 from geometry.directions import Directions
+from reasoner.errors import OutputError
 
 #: Points drawn per object at most (every n-th voxel beyond that), to keep pictures light.
 MAX_DRAWN = 3000
 
 
 def plot_directions(result: Directions, path: str | Path) -> Path:
-    """Write a Fig. 8-10 style picture of ``result`` to ``path`` (PNG) and return the path."""
+    """Write a Fig. 8-10 style picture of ``result`` to ``path`` and return the path."""
     figure = _pyplot().figure(figsize=(6, 6))
     axes3d = figure.add_subplot(1, 1, 1, projection="3d")
     _draw_scene(axes3d, result, highlight=False)
@@ -85,10 +88,29 @@ def _draw_scene(axes, result: Directions, highlight: bool, arrows: bool = True) 
     axes.set_zlabel("z (m)")
 
 
+def check_plot_path(path: str | Path) -> Path:
+    """``path`` as a Path, or raise OutputError unless it names a file in an existing directory with a suffix naming
+    a format matplotlib writes; the command lines call it before the work whose picture it is."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    path = check_output_path(path, "--plot")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix[1:].lower() not in formats:
+        named = f"{path.suffix} is not" if path.suffix else "no suffix names"
+        raise OutputError(f"{path}: {named} a picture format matplotlib writes (use one of "
+                          f"{', '.join('.' + name for name in sorted(formats))})")
+    return path
+
+
 def _save(figure, path: str | Path) -> Path:
+    """Write ``figure`` to ``path`` (checked with :func:`check_plot_path`), close it and return the path."""
     plt = _pyplot()
-    path = Path(path)
-    figure.tight_layout()
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    try:
+        path = check_plot_path(path)
+        figure.tight_layout()
+        figure.savefig(path, dpi=100)
+    except (OSError, RuntimeError) as error:  # RuntimeError: a format whose tool is missing (pgf needs LaTeX)
+        raise OutputError(f"{path}: cannot be written ({getattr(error, 'strerror', None) or error})") from None
+    finally:
+        plt.close(figure)
     return path

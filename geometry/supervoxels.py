@@ -58,6 +58,10 @@ from scipy.spatial import cKDTree
 from geometry.voxels import cell_numbers
 from reasoner.errors import CloudError
 
+#: Voxels along the side of the adjacency octree's cube at most: its voxel numbers (the side cubed) must fit in 64
+#: bits, and its Morton codes hold 21 bits per axis. 2 ** 20 voxels of 7.5 mm are 7.9 km.
+MAX_OCTREE_SIDE = 2**20
+
 
 @dataclass(frozen=True)
 class SupervoxelParams:
@@ -201,9 +205,15 @@ def _voxel_normals(centroids, adjacency):
 
 
 def _adjacency_octree_corner(points, resolution):
-    """The lower corner of PCL's adjacency octree: the points' bounding box centred in a cube of 2**depth voxels."""
+    """The lower corner of PCL's adjacency octree: the points' bounding box centred in a cube of 2**depth voxels;
+    CloudError if the cube would be wider than ``MAX_OCTREE_SIDE`` voxels."""
     epsilon = np.finfo(np.float32).eps
     low, high = points.min(axis=0), points.max(axis=0)
+    # Not geometry.voxels.check_grid: its bound (2 ** 62 voxels along one axis) lets through clouds whose cube
+    # numbers overflow (a point 1e12 m away).
+    if not ((high - low) / resolution).max() <= MAX_OCTREE_SIDE:
+        raise CloudError(f"supervoxels: the cloud is {(high - low).max():.3g} m wide, too wide for voxels of "
+                         f"{resolution:g} m (at most {MAX_OCTREE_SIDE} of them across)")
     keys = max(int(np.ceil((high - low - epsilon) / resolution).max()), 2)
     side = 2.0 ** int(np.ceil(np.log2(keys) - epsilon)) * resolution
     oversize = (side - (high - low)) / 2.0

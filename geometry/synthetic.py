@@ -165,7 +165,7 @@ def render(shapes: Sequence[Shape], camera: Camera = Camera(), table: tuple[floa
     if noise > 0:
         rng = np.random.default_rng(seed)
         depth = np.where(hit, depth + rng.normal(0.0, noise, depth.shape), 0.0)
-    palette = np.vstack([np.asarray(colors, dtype=np.uint8), [[0, 0, 0]]])
+    palette = np.array([*colors, (0, 0, 0)], dtype=np.uint8)  # uint8 throughout: open3d writes it as an image
     image_colors = palette[labels].reshape(camera.height, camera.width, 3)
     return Frame(depth=depth.reshape(camera.height, camera.width), labels=labels.reshape(camera.height, camera.width),
                  colors=image_colors, names=tuple(names), camera=camera)

@@ -11,7 +11,7 @@ import pytest
 from geometry.clouds import write_labelled_cloud
 from geometry.directions_cli import register
 from geometry.shapes import box_surface
-from reasoner.errors import CloudError
+from reasoner.errors import CloudError, OutputError
 
 
 def run(*argv: str) -> int:
@@ -77,7 +77,7 @@ def test_two_object_plot_is_the_fig6_style(tmp_path, capsys):
 def test_bad_input_raises_cloud_error(cubes, tmp_path):
     with pytest.raises(CloudError, match="'mug' is not in the clouds"):
         run(str(cubes), "--main", "mug")
-    with pytest.raises(CloudError, match="not a readable .npz"):
+    with pytest.raises(CloudError, match="missing.npz: no such file"):
         run(str(tmp_path / "missing.npz"), "--main", "green")
     with pytest.raises(CloudError, match="k must be"):
         run(str(cubes), "--main", "green", "--k", "0")
@@ -108,3 +108,38 @@ def test_bad_per_object_files_are_cloud_errors(cubes, tmp_path):
         run(str(cubes), str(tmp_path / "cup.ply"), "--main", "cup")
     with pytest.raises(CloudError, match="a second cloud named 'cup'"):
         run(str(tmp_path / "a" / "cup.ply"), str(tmp_path / "b" / "cup.pcd"), "--main", "cup")
+
+
+@pytest.mark.parametrize("name, message", [
+    ("nodir/p.png", "no such directory nodir"),
+    (".", "is a directory"),
+    ("", "the file name is empty"),
+    ("p.txt", ".txt is not a picture format matplotlib writes"),
+    ("picture", "no suffix names a picture format"),
+])
+def test_plot_is_checked_before_any_work(cubes, tmp_path, monkeypatch, name, message):
+    def fail(*args, **kwargs):
+        raise AssertionError("the directions were computed before --plot was checked")
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("geometry.directions_cli.approach_directions", fail)
+    with pytest.raises(OutputError, match=message):
+        run(str(cubes), "--main", "green", "--plot", name)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_writes_the_format_of_its_suffix_and_prints_that_path(cubes, tmp_path, capsys):
+    assert run(str(cubes), "--main", "far", "--plot", str(tmp_path / "far.pdf")) == 0
+    assert (tmp_path / "far.pdf").read_bytes()[:5] == b"%PDF-"
+    assert f"plot: {tmp_path / 'far.pdf'}" in capsys.readouterr().out
+
+
+def test_a_picture_that_cannot_be_written_is_an_output_error(cubes, tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Figure, "savefig", refuse)
+    with pytest.raises(OutputError, match=r"far.png: cannot be written \(Permission denied\)$"):
+        run(str(cubes), "--main", "far", "--plot", str(tmp_path / "far.png"))

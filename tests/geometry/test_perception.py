@@ -153,3 +153,126 @@ def test_bad_camera_pose_and_labels_are_cloud_errors():
         perceive(points, camera_pose=np.diag([2.0, 1, 1, 1]))
     with pytest.raises(CloudError, match="labels"):
         perceive(points, labels=np.zeros(5, dtype=int))
+
+
+@pytest.fixture(scope="module")
+def depth_files(tmp_path_factory):
+    """A rendered frame of the apart scene as a 16-bit depth PNG, its intrinsics and its colour image."""
+    folder = tmp_path_factory.mktemp("depth")
+    frame = render(SCENES["apart"].shapes)
+    write_depth_image(frame, folder / "depth.png", folder / "camera.json", folder / "color.png")
+    return frame, folder
+
+
+def test_the_colour_image_written_with_a_frame_is_read_back(depth_files):
+    frame, folder = depth_files
+    observation = read_observation(folder / "depth.png", intrinsics=folder / "camera.json", color=folder / "color.png")
+    assert np.array_equal(observation.colors, frame.colors.reshape(-1, 3))
+
+
+@pytest.mark.parametrize("name, content, message", [
+    ("depth8.png", "8-bit", "a depth image must be 16-bit [(]got 8-bit[)]"),
+    ("depth.jpg", "8-bit", "a depth image must be 16-bit [(]got 8-bit[)]"),
+    ("garbage.png", b"\x89PNG not really", "not a readable image"),
+    ("empty.png", b"", "not a readable image"),
+])
+def test_a_depth_image_that_is_not_16_bit_or_not_an_image_says_so(tmp_path, depth_files, name, content, message):
+    import open3d as o3d
+
+    path = tmp_path / name
+    if content == "8-bit":  # the depth in centimetres, as open3d writes 8-bit PNG and JPEG files
+        depth = np.asarray(o3d.io.read_image(str(depth_files[1] / "depth.png")))
+        o3d.io.write_image(str(path), o3d.geometry.Image((depth // 10).clip(0, 255).astype(np.uint8)))
+    else:
+        path.write_bytes(content)
+    with pytest.raises(CloudError, match=f"{name}: {message}"):
+        read_observation(path, intrinsics=depth_files[1] / "camera.json")
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"width": "640"}, "width and height must be positive whole numbers of pixels, got '640'"),
+    ({"intrinsic_matrix": None}, "intrinsic_matrix must be a list of 9 numbers"),
+    ({"intrinsic_matrix": [525.0, 525.0, 1.0]}, "intrinsic_matrix must be a list of 9 numbers"),
+    ({"intrinsic_matrix": [-525.0, 0, 0, 0, 525.0, 0, 319.5, 239.5, 1]}, "focal lengths must be positive"),
+    ({"intrinsic_matrix": [0, 0, 0, 0, 0, 0, 319.5, 239.5, 1]}, "focal lengths must be positive"),
+    ({"intrinsic_matrix": [525.0, 0, 0, 0, 525.0, 0, 700, 239.5, 1]}, r"principal point \(700, 239.5\) lies outside"),
+    ({"intrinsic_matrix": [525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1]}, "last row must be 0 0 1"),  # row by row
+    ({"width": 320, "height": 240}, "the depth image is 640 x 480, the intrinsics 320 x 240"),
+])
+def test_bad_intrinsics_are_one_line_cloud_errors(tmp_path, depth_files, change, message):
+    fields = json.loads((depth_files[1] / "camera.json").read_text())
+    (tmp_path / "camera.json").write_text(json.dumps({**fields, **change}))
+    with pytest.raises(CloudError, match=message):
+        read_observation(depth_files[1] / "depth.png", intrinsics=tmp_path / "camera.json")
+
+
+def test_intrinsics_without_a_matrix_are_refused_not_taken_as_unit_focal_lengths(tmp_path, depth_files):
+    # open3d's own reader takes such a file as fx = fy = 1, cx = cy = 0: a scene hundreds of metres wide.
+    (tmp_path / "camera.json").write_text(json.dumps({"width": 640, "height": 480}))
+    with pytest.raises(CloudError, match="camera.json: intrinsic_matrix must be a list of 9 numbers"):
+        read_observation(depth_files[1] / "depth.png", intrinsics=tmp_path / "camera.json")
+
+
+@pytest.mark.parametrize("scale", [0.0, -1000.0, np.nan, np.inf])
+def test_the_depth_scale_must_be_positive_and_finite(depth_files, scale):
+    with pytest.raises(CloudError, match="depth scale: expected a positive number of depth units per metre"):
+        read_observation(depth_files[1] / "depth.png", intrinsics=depth_files[1] / "camera.json", depth_scale=scale)
+
+
+@pytest.mark.parametrize("option", ["intrinsics", "color"])
+def test_a_missing_intrinsics_or_colour_file_is_said_to_be_missing(tmp_path, depth_files, option):
+    given = {"intrinsics": depth_files[1] / "camera.json", option: tmp_path / "nope"}
+    with pytest.raises(CloudError, match="nope: no such file$"):
+        read_observation(depth_files[1] / "depth.png", **given)
+
+
+def test_a_directory_as_input_is_said_to_be_one(tmp_path):
+    with pytest.raises(CloudError, match="is a directory"):
+        read_observation(tmp_path)
+
+
+@pytest.mark.parametrize("points, pose", [
+    (np.zeros((10, 3), dtype=complex), None),
+    (np.zeros((10, 3), dtype=bool), None),
+    (np.zeros((10, 3)), np.eye(4) + 0j),
+])
+def test_non_real_points_and_poses_are_refused(points, pose):
+    with pytest.raises(CloudError, match="expected real numbers, got values of type (complex128|bool)"):
+        perceive(points, camera_pose=pose)
+
+
+def test_a_nan_pose_is_said_to_be_not_finite():
+    pose = np.eye(4)
+    pose[0, 3] = np.nan
+    with pytest.raises(CloudError, match="camera pose: the matrix has NaN or infinite values"):
+        perceive(np.zeros((10, 3)), camera_pose=pose)
+
+
+def test_npz_points_and_colours_of_a_non_real_type_are_refused(tmp_path):
+    np.savez(tmp_path / "words.npz", points=np.full((5, 3), "x"))
+    np.savez(tmp_path / "colours.npz", points=np.zeros((5, 3)), colors=np.zeros((5, 3)) + 1j)
+    with pytest.raises(CloudError, match="words.npz: points: expected real numbers"):
+        read_observation(tmp_path / "words.npz")
+    with pytest.raises(CloudError, match="colours.npz: colors: expected real numbers"):
+        read_observation(tmp_path / "colours.npz")
+
+
+@pytest.mark.parametrize("colors, message", [(np.full((4, 3), 1e300), "0-255"), (np.full((4, 3), np.nan), "0-255"),
+                                             (np.zeros((3, 3)), "N x 3 like the points")])
+def test_npz_colours_must_be_one_0_to_255_triple_per_point(tmp_path, colors, message):
+    np.savez(tmp_path / "cloud.npz", points=np.zeros((4, 3)), colors=colors)
+    with pytest.raises(CloudError, match=message):
+        read_observation(tmp_path / "cloud.npz")
+
+
+def test_a_label_named_hand_is_refused_before_any_work():
+    points = np.zeros((10, 3))  # no table here: the pipeline would fail later for another reason
+    with pytest.raises(CloudError, match="object id 'hand' is kept for the robot's hand"):
+        perceive(points, labels=np.zeros(10, dtype=int), label_names={0: "hand"})
+
+
+def test_a_very_wide_cloud_is_too_wide_for_voxels():
+    frame = render(SCENES["apart"].shapes)
+    points = np.vstack([frame.points_camera(), [[1e12, 0.0, 1.0]]])
+    with pytest.raises(CloudError, match="supervoxels: the cloud is 1e[+]12 m wide, too wide for voxels"):
+        perceive(points)

@@ -8,8 +8,9 @@ import pytest
 
 from geometry.clouds import read_labelled_cloud
 from geometry.perceive_cli import read_pose, register
+from geometry.perception import read_label_source, read_observation
 from geometry.synthetic import known_scenes, render, write_cloud, write_depth_image
-from reasoner.errors import CloudError
+from reasoner.errors import CloudError, OutputError
 
 
 def _parse(argv):
@@ -71,3 +72,112 @@ def test_camera_pose_is_read_from_numbers_or_files(tmp_path):
     assert np.array_equal(read_pose(str(tmp_path / "pose.txt")), np.eye(4))
     with pytest.raises(CloudError, match="16 numbers"):
         read_pose("1 2 3")
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Make the pipeline fail if it runs: the checks these tests make come before any work."""
+    def fail(*args, **kwargs):
+        raise AssertionError("the pipeline ran before the outputs were checked")
+
+    monkeypatch.setattr("geometry.perception.perceive_file", fail)
+
+
+@pytest.mark.parametrize("inputs, out, plot", [
+    (["victim.ply"], "victim.ply", None),
+    (["lab.npz"], "lab.json", None),
+    (["cloud.ply", "--labels", "lab.npz"], "lab.json", None),
+    (["cloud.ply"], "same.npz", None),
+    (["depth.png"], None, "depth.png"),
+    (["cloud.ply"], "scene.png", "scene.png"),
+])
+def test_outputs_never_overwrite_an_input_or_each_other(tmp_path, monkeypatch, no_work, inputs, out, plot):
+    monkeypatch.chdir(tmp_path)
+    for name in ("victim.ply", "lab.npz", "cloud.ply", "depth.png", "same.npz"):
+        (tmp_path / name).write_bytes(b"input " + name.encode())
+    argv = ["perceive", *inputs] + (["--out", out] if out else []) + (["--plot", plot] if plot else [])
+    with pytest.raises(OutputError, match="would overwrite|--out names the scene JSON"):
+        args = _parse(argv)
+        args.run(args)
+    for name in ("victim.ply", "lab.npz", "cloud.ply", "depth.png", "same.npz"):
+        assert (tmp_path / name).read_bytes() == b"input " + name.encode()
+
+
+@pytest.mark.parametrize("option, name, message", [
+    ("--out", "nodir/scene.json", "no such directory nodir"),
+    ("--out", ".", "is a directory"),
+    ("--out", "", "the file name is empty"),
+    ("--plot", "nodir/scene.png", "no such directory nodir"),
+    ("--plot", ".", "is a directory"),
+    ("--plot", "", "the file name is empty"),
+    ("--plot", "scene.txt", ".txt is not a picture format matplotlib writes"),
+    ("--plot", "scene", "no suffix names a picture format"),
+])
+def test_out_and_plot_are_checked_before_any_work(tmp_path, monkeypatch, no_work, option, name, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cloud.ply").write_text("ply\n")
+    with pytest.raises(OutputError, match=message):
+        args = _parse(["perceive", "cloud.ply", option, name])
+        args.run(args)
+
+
+def test_a_pose_written_to_4_decimals_is_a_rigid_transform(tmp_path, frame):
+    np.savetxt(tmp_path / "pose.txt", frame.camera.pose, fmt="%.4f")  # orthonormal to about 1e-4 per entry
+    np.savez(tmp_path / "cloud.npz", points=frame.points_world()[::97])
+    observation = read_observation(tmp_path / "cloud.npz", read_pose(str(tmp_path / "pose.txt")))
+    assert np.allclose(observation.points, frame.points_camera()[::97], atol=1e-3, equal_nan=True)
+
+
+def test_a_pose_file_must_hold_a_4_by_4_matrix_and_only_the_command_line_gives_16_numbers(tmp_path, frame):
+    np.save(tmp_path / "flat.npy", frame.camera.pose.reshape(-1))
+    np.savetxt(tmp_path / "wide.txt", frame.camera.pose.reshape(2, 8))
+    for path, shape in ((tmp_path / "flat.npy", r"\(16,\)"), (tmp_path / "wide.txt", r"\(2, 8\)")):
+        with pytest.raises(CloudError, match=f"expected a 4 x 4 matrix, got shape {shape}"):
+            read_pose(str(path))
+    assert np.array_equal(read_pose(" ".join(map(str, frame.camera.pose.reshape(-1)))), frame.camera.pose)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("nope.npy", "nope.npy: no such file"),
+    (".", "is a directory"),
+    ("1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 x", "neither a file nor 16 numbers"),
+])
+def test_a_pose_that_is_no_file_nor_16_numbers_says_why(tmp_path, monkeypatch, text, message):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(CloudError, match=message):
+        read_pose(text)
+
+
+@pytest.mark.parametrize("names, message", [
+    ({"0": None}, "the name of label 0 must be a non-empty string, got None"),
+    ({"1": [1, 2]}, "the name of label 1 must be a non-empty string"),
+    ({"1": {"a": 1}}, "the name of label 1 must be a non-empty string"),
+    ({"2": ""}, "the name of label 2 must be a non-empty string, got ''"),
+    ({"1": "hand"}, "label 1 is named 'hand', but object id 'hand' is kept for the robot's hand"),
+])
+def test_label_names_must_be_non_empty_strings_and_not_the_hand(tmp_path, names, message):
+    np.save(tmp_path / "labels.npy", np.arange(3))
+    (tmp_path / "names.json").write_text(json.dumps(names))
+    with pytest.raises(CloudError, match=message):
+        read_label_source(tmp_path / "labels.npy", 3, tmp_path / "names.json")
+
+
+def test_labels_of_a_labelled_npz_keep_their_names_as_text_and_must_fit_64_bits(tmp_path):
+    np.savez(tmp_path / "labels.npz", labels=np.array([0, 1, 1]), names=np.array([b"table", b"cup"]))
+    assert read_label_source(tmp_path / "labels.npz", 3)[1] == {0: "table", 1: "cup"}
+    np.save(tmp_path / "huge.npy", np.array([0, 2**63 + 5], dtype=np.uint64))
+    with pytest.raises(CloudError, match="label 9223372036854775813 is too large"):
+        read_label_source(tmp_path / "huge.npy", 2)
+
+
+@pytest.mark.parametrize("given", [[], ["--labels"]], ids=["input", "labels"])
+def test_an_unreadable_npz_input_or_label_source_is_one_cloud_error(tmp_path, given):
+    import open3d as o3d
+
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.eye(3)))
+    o3d.io.write_point_cloud(str(tmp_path / "cloud.ply"), cloud)
+    (tmp_path / "empty.npz").write_bytes(b"")
+    argv = ["perceive", str(tmp_path / "cloud.ply"), "--labels"] if given else ["perceive"]
+    with pytest.raises(CloudError, match="empty.npz: not a readable .npz file"):
+        args = _parse([*argv, str(tmp_path / "empty.npz")])
+        args.run(args)

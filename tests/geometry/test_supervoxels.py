@@ -1,5 +1,7 @@
 """VCCS supervoxels: PCL's voxel grid, normals towards the camera, seed-sized clusters, adjacency."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,17 @@ def test_bad_parameters_are_cloud_errors(field, value):
 def test_all_nan_cloud_is_a_cloud_error():
     with pytest.raises(CloudError, match="no finite point"):
         supervoxels(np.full((10, 3), np.nan))
+
+
+@pytest.mark.parametrize("far", [1e300, 1e12, 1e5])
+def test_a_cloud_wider_than_the_octree_is_a_cloud_error(far):
+    points = np.vstack([_plane(), [[far, 0.0, 1.0]]])
+    with pytest.raises(CloudError, match=re.escape(f"supervoxels: the cloud is {far:.3g} m wide, too wide for voxels")):
+        supervoxels(points)
+
+
+def test_a_cloud_within_the_octree_is_clustered():
+    sv = supervoxels(np.vstack([_plane(), [[7000.0, 0.0, 1.0]]]))  # 2 ** 20 voxels of 7.5 mm are 7.9 km
+    plane = sv.point_labels[:-1]
+    assert (plane >= 0).all() and sv.point_labels[-1] not in plane  # the far point is a supervoxel of its own
+    assert 0.5 * (0.3 / 0.03) ** 2 <= len(np.unique(plane)) <= 2 * (0.3 / 0.03) ** 2
