@@ -24,11 +24,9 @@ from geometry.directions import DEFAULT_K, DEFAULT_RADIUS, Directions, approach_
 from geometry.transforms import matrix_from_approach, unit_vector
 from geometry.voxels import DEFAULT_VOXEL
 from reasoner.errors import CloudError
-from reasoner.grounding import APPROACHES, Vector
+from reasoner.grounding import APPROACHES, OFFSET_DIRECTIONS, Vector
 
 Matrix = tuple[Vector, Vector, Vector]
-
-DIRECTIONS = ("object", "approach", "up", "push")
 
 
 @dataclass(frozen=True)
@@ -98,8 +96,8 @@ def ground_primitives(primitives: Iterable[Any], clouds: Mapping[str, np.ndarray
                              f"move({target}, ...): no horizontal line through {target} is free both ways, no way to "
                              "push or draw it")
         kind, offset = ("object", 0.0) if transform is None else (transform.direction, float(transform.offset))
-        if kind not in DIRECTIONS:
-            raise CloudError(f"move({target}, ...): unknown transform direction {kind!r} (one of {', '.join(DIRECTIONS)})")
+        if kind not in OFFSET_DIRECTIONS:
+            raise CloudError(f"move({target}, ...): unknown transform direction {kind!r} (one of {', '.join(OFFSET_DIRECTIONS)})")
         if not np.isfinite(offset):
             raise CloudError(f"move({target}, ...): the offset must be a finite number of metres, got {offset}")
         p = {"object": np.zeros(3), "approach": offset * a, "up": offset * up, "push": -offset * a}[kind]

@@ -8,7 +8,7 @@ from typing import Iterable
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import RDF, RDFS, XSD
 
-from .analysis import Analysis, analyse_all
+from .analysis import Analysis, analyse_all, check_arguments
 from .knowledge import KnowledgeBase
 from .scene import Scene, scene_namespace, scene_node, scene_to_graph
 from .vocabulary import AFF
@@ -59,6 +59,7 @@ def add_affordances(graph: Graph, kb: KnowledgeBase, scene: Scene, analyses: Ite
 
 def full_graph(kb: KnowledgeBase, scene: Scene) -> Graph:
     """One graph holding the ontology, the scene and the affordances of every object of the scene as main."""
+    check_arguments(kb, scene)
     graph = Graph()
     graph.bind("aff", AFF)
     graph.bind("scene", scene_namespace(scene.name))

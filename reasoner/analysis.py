@@ -6,8 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .errors import SelectionError
+from .errors import OntologyError, SceneError, SelectionError
 from .facts import SceneFacts, Subgraph, read_facts
+from .inputs import check_type
 from .knowledge import KnowledgeBase
 from .model import ActionDefinition, PrimitiveStep, Transform
 from .rules import NEEDS_KNOWLEDGE, PERMITTED, evaluate
@@ -86,8 +87,12 @@ class Analysis:
         return "denied"
 
     def entries(self, action: str) -> tuple[ActionVerdict, ...]:
-        """The entries (one per binding) of one action."""
-        return tuple(entry for entry in self.actions if entry.action == action)
+        """The entries (one per binding) of one action; raise KeyError for an action the analysis does not contain
+        (every action it contains has one entry at least)."""
+        found = tuple(entry for entry in self.actions if entry.action == action)
+        if not found:
+            raise KeyError(action)
+        return found
 
     def to_dict(self) -> dict:
         """The JSON form of ``afford analyze --json``."""
@@ -107,6 +112,7 @@ def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = No
     """Judge every action of ``kb`` for ``main`` in ``scene``; ``primary`` and ``secondary`` fill those roles
     where an action takes them from the selection, and are tried over the scene where they are not given.
     Raise SelectionError for an object that is not in the scene or cannot play its role."""
+    check_arguments(kb, scene)
     selection = check_selection(scene, main, primary, secondary)
     facts = scene_facts(scene)
     entries = []
@@ -140,7 +146,15 @@ def _bound(action: ActionDefinition, bindings: dict[str, str]) -> tuple[BoundPri
 
 def analyse_all(kb: KnowledgeBase, scene: Scene) -> tuple[Analysis, ...]:
     """Analyse every object of the scene (the hand excepted) as main, with no primary or secondary given."""
+    check_arguments(kb, scene)
     return tuple(analyse(kb, scene, main) for main in scene_facts(scene).objects)
+
+
+def check_arguments(kb: KnowledgeBase, scene: Scene) -> None:
+    """The public functions' check of their first arguments: OntologyError unless ``kb`` is a KnowledgeBase,
+    SceneError unless ``scene`` is a Scene."""
+    check_type(kb, KnowledgeBase, "the knowledge base", OntologyError, " (see reasoner.knowledge.load_knowledge_base)")
+    check_type(scene, Scene, "the scene", SceneError, " (see reasoner.scene.read_scene)")
 
 
 def check_selection(scene: Scene, main: str, primary: str | None, secondary: str | None) -> dict[str, str]:

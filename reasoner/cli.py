@@ -6,11 +6,13 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 
 from .errors import AffordanceError, OutputError, QueryError
+from .inputs import input_file, shown
 
 EXIT_BAD_INPUT = 2
 
@@ -24,12 +26,33 @@ def main(argv: list[str] | None = None) -> int:
         _add_plugin_commands(sub)
     args = parser.parse_args(argv)
     try:
-        return args.run(args)
+        if sys.stdout is None and not getattr(args, "output", None):  # started with standard output closed (>&-)
+            raise OutputError("standard output is closed, and the results are printed there")
+        code = args.run(args)
+        if sys.stdout is not None:
+            sys.stdout.flush()  # so that a full disk shows here, not when Python exits
+        return code
     except AffordanceError as error:
         print(f"afford: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except BrokenPipeError:
+    except BrokenPipeError:  # the reader stopped reading (afford ... | head): not an error
+        _discard_output()
         return 0
+    except OSError as error:
+        if error.filename is not None:  # a file a plug-in command could not read or write
+            print(f"afford: error: {shown(error.filename)}: {error.strerror or error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        _discard_output()  # what was printed cannot be written: a full disk, an I/O error
+        print(f"afford: error: cannot write to standard output ({error.strerror or error})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _discard_output() -> None:
+    """Point standard output at /dev/null, so that Python's last flush of what could not be written fails no more."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (AttributeError, OSError, ValueError):  # no standard output, or one without a file descriptor
+        pass
 
 
 def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
@@ -107,7 +130,7 @@ def run_analyze(args) -> int:
             if grounding is not None:
                 entry["grounded"] = [step.to_dict() for step in grounding.steps]
                 entry["grounding_error"] = grounding.error
-        print(json.dumps(data, indent=2))
+        print(json.dumps(data, indent=2, allow_nan=False))
         if note:
             print(note, file=sys.stderr)
         return 0
@@ -161,9 +184,7 @@ def run_sparql(args) -> int:
     from .queries import run_text
     from .scene import read_scene
 
-    path = Path(args.query)
-    if not path.is_file():
-        raise QueryError(f"{path}: no such query file")
+    path = input_file(args.query, "query file", QueryError)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
@@ -206,14 +227,18 @@ def run_export(args) -> int:
     from .knowledge import load_knowledge_base
     from .scene import read_scene
 
+    if args.output == "":
+        raise OutputError("--output: the file name is empty (leave --output out to write to standard output)")
     scene = read_scene(args.scene)
     graph = full_graph(load_knowledge_base(args.ontology), scene)
     text = graph.serialize(format=args.format)
-    if args.output:
+    if args.output is not None:
         try:
             Path(args.output).write_text(text, encoding="utf-8")
         except OSError as error:
-            raise OutputError(f"{args.output}: cannot be written ({error.strerror})") from None
+            raise OutputError(f"{shown(args.output)}: cannot be written ({error.strerror})") from None
+        except ValueError as error:  # an embedded null byte
+            raise OutputError(f"{shown(args.output)}: cannot be written ({error})") from None
     else:
         sys.stdout.write(text)
     return 0
@@ -252,7 +277,7 @@ def run_check(args) -> int:
 
     report = check_consistency(args.ontology)
     print(report)
-    return 0 if report.consistent else 1
+    return 0 if report.sound else 1
 
 
 def format_table(header, rows) -> str:

@@ -10,6 +10,8 @@ from rdflib import Graph
 
 from . import queries
 
+TOPOLOGY_TYPES = (1, 2, 3)  # the graphs of Fig. 4, as queries/topology.rq tells them apart
+
 
 @dataclass(frozen=True)
 class Subgraph:

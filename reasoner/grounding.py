@@ -3,12 +3,13 @@ of permitted actions with a rotation R and a translation p computed from the sce
 
 A grounder is a function registered under the entry-point group ``afford.grounders``::
 
-    ground(clouds: str, requests: Sequence[GroundingRequest]) -> list[GroundedEntry]
+    ground(clouds: str, requests: Sequence[GroundingRequest], objects: Sequence[str]) -> list[GroundedEntry]
 
-``clouds`` is the path of the scene's labelled ``.npz`` cloud (its names are the scene's object ids), each
-request the primitives of one permitted action and where its hand comes from; it returns one GroundedEntry per
-request, in order. The reasoner never
-imports the geometry itself: ``geometry/`` registers ``geometry.reasoner_plugin:ground``.
+``clouds`` is the path of the scene's labelled ``.npz`` cloud (its names are object ids), each request the
+primitives of one permitted action and where its hand comes from, ``objects`` the scene's object ids; it returns
+one GroundedEntry per request, in order, and raises CloudError for clouds that cannot be used (a name that is no
+object of the scene among them). The reasoner never imports the geometry itself: ``geometry/`` registers
+``geometry.reasoner_plugin:ground``.
 """
 
 from __future__ import annotations
@@ -16,10 +17,16 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from importlib.metadata import entry_points
 
+from .errors import SelectionError
+from .inputs import check_type
+
 Vector = tuple[float, float, float]
 
 # Where the hand comes from (an action's aff:approachFrom), as grounders know it: "above" (the default) or "side".
 APPROACHES = ("above", "side")
+# Where a move's transform T goes (its aff:offsetDirection), as grounders know it: to the object, back along the
+# approach direction, up, or on through the object.
+OFFSET_DIRECTIONS = ("object", "approach", "up", "push")
 
 
 @dataclass(frozen=True)
@@ -73,6 +80,10 @@ def ground_analysis(kb, scene, analysis) -> tuple[list[GroundedEntry | None], st
     """Ground the primitives of an analysis's permitted entries in the scene's clouds: one GroundedEntry per
     entry (None for entries with nothing to ground, or when the scene has no clouds), and a note for the user
     when the scene has clouds but no grounder is installed (else None)."""
+    from .analysis import Analysis, check_arguments  # not at the top: analysis imports this module (via knowledge)
+
+    check_arguments(kb, scene)
+    check_type(analysis, Analysis, "the analysis", SelectionError, " (see reasoner.analysis.analyse)")
     nothing = [None] * len(analysis.actions)
     if scene.clouds is None:
         return nothing, None
@@ -83,6 +94,6 @@ def ground_analysis(kb, scene, analysis) -> tuple[list[GroundedEntry | None], st
     requests = [GroundingRequest(analysis.actions[i].action, kb.action(analysis.actions[i].action).approach,
                                  analysis.actions[i].primitives) for i in permitted]
     grounded = list(nothing)
-    for index, grounding in zip(permitted, grounder(scene.clouds, requests)):
+    for index, grounding in zip(permitted, grounder(scene.clouds, requests, scene.ids)):
         grounded[index] = grounding
     return grounded, None

@@ -5,27 +5,31 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import re
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from xml.sax import SAXParseException
 
-from rdflib import Graph
+from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF
 
 from . import queries
 from .errors import OntologyError
-from .grounding import APPROACHES
+from .facts import TOPOLOGY_TYPES
+from .grounding import APPROACHES, OFFSET_DIRECTIONS
+from .inputs import input_file, quiet_rdflib, refuse_entities, shown
 from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform
 from .rules import BINDING_KINDS, RELATIVE_KINDS
-from .vocabulary import local_name
+from .vocabulary import NAME_PATTERN, NAME_RULE, local_name
 
 DEFAULT_ONTOLOGY = queries.PROJECT_ROOT / "ontology" / "manipulation.owl"
 
 # Two roles the reasoner's interface fixes: the main object is the one selected, the hand the scene's.
 FIXED_KINDS = {"main": "selected", "hand": "the_hand"}
 SYMBOLS = {"T", "N", "A"}
+NOT_IN_IRI = re.compile(r'[\x00-\x20<>"{}|^`\\]')  # what no IRI may hold (RFC 3987), so Turtle cannot write it
 
 
 @dataclass(frozen=True)
@@ -57,9 +61,7 @@ def load_knowledge_base(path: str | Path | None = None, cache: bool = True) -> K
     Parsing the ontology and running the queries takes about 0.6 s, so the definitions read from a file are
     cached (keyed by the file's SHA-256) under ``$XDG_CACHE_HOME/affordances``; ``cache=False`` reads afresh.
     """
-    path = Path(path) if path is not None else DEFAULT_ONTOLOGY
-    if not path.is_file():
-        raise OntologyError(f"{path}: no such ontology file" if not path.exists() else f"{path}: not a file")
+    path = input_file(DEFAULT_ONTOLOGY if path is None else path, "ontology file", OntologyError)
     cache_file = _cache_file(path) if cache else None
     actions = _read_cache(cache_file)
     if actions is not None:
@@ -84,12 +86,18 @@ CACHE_VERSION = 4  # raise when ActionDefinition changes shape
 
 
 def _read_cache(cache_file: Path | None) -> tuple[ActionDefinition, ...] | None:
+    """The actions a cache file holds, or None when there is none or it is not what _write_cache writes (a damaged
+    cache is read afresh): a non-empty list of actions that reads back to the same JSON."""
     if cache_file is None or not cache_file.is_file():
         return None
     try:
-        return tuple(_action_from_dict(item) for item in json.loads(cache_file.read_text(encoding="utf-8")))
-    except (ValueError, KeyError, TypeError):
-        return None  # a damaged cache is read afresh
+        data = json.loads(cache_file.read_text(encoding="utf-8"))
+        actions = tuple(_action_from_dict(item) for item in data)
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        return None
+    if not actions or json.loads(_cache_text(actions)) != data:
+        return None
+    return actions
 
 
 def _write_cache(cache_file: Path | None, actions: tuple[ActionDefinition, ...]) -> None:
@@ -98,10 +106,15 @@ def _write_cache(cache_file: Path | None, actions: tuple[ActionDefinition, ...])
     try:
         cache_file.parent.mkdir(parents=True, exist_ok=True)
         temporary = cache_file.with_suffix(f".{os.getpid()}.tmp")
-        temporary.write_text(json.dumps([asdict(action) for action in actions], default=sorted), encoding="utf-8")
+        temporary.write_text(_cache_text(actions), encoding="utf-8")
         temporary.replace(cache_file)
     except OSError:
         pass  # no writable cache directory: every run reads the ontology afresh
+
+
+def _cache_text(actions: tuple[ActionDefinition, ...]) -> str:
+    """The JSON a cache file holds: the actions as lists and dicts (a frozenset as a sorted list)."""
+    return json.dumps([asdict(action) for action in actions], default=sorted, allow_nan=False)
 
 
 def _action_from_dict(item: dict) -> ActionDefinition:
@@ -116,44 +129,57 @@ def _action_from_dict(item: dict) -> ActionDefinition:
 
 
 def parse_ontology(path: Path) -> Graph:
-    """Parse an RDF/XML file into a graph and check that it declares an OWL ontology."""
-    graph = Graph()
+    """Parse an RDF/XML file into a graph and check that it declares an OWL ontology whose IRIs are all valid."""
     try:
-        graph.parse(path, format="xml")
+        data = path.read_bytes()
     except OSError as error:
         raise OntologyError(f"{path}: cannot be read ({error.strerror})") from None
-    except (SAXParseException, ValueError, TypeError, AttributeError, UnicodeDecodeError) as error:
-        message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise OntologyError(f"{path}: not an OWL ontology in RDF/XML ({message})") from None
+    refuse_entities(data, str(path), OntologyError)
+    graph = Graph()
+    try:
+        with quiet_rdflib():
+            graph.parse(path, format="xml")
+    except Exception as error:  # rdflib's RDF/XML parser raises many unrelated types (ParserError, LookupError ...)
+        lines = str(error).strip().splitlines()
+        raise OntologyError(f"{path}: not an OWL ontology in RDF/XML ({lines[0] if lines else type(error).__name__})"
+                            ) from None
     if (None, RDF.type, OWL.Ontology) not in graph:
         raise OntologyError(f"{path}: not an OWL ontology (it declares no owl:Ontology)")
+    _check_iris(graph, str(path))
     return graph
+
+
+def _check_iris(graph: Graph, source: str) -> None:
+    """Raise OntologyError naming the first IRI of the graph that is no valid IRI (a space, a quote, '<' ...)."""
+    for triple in graph:
+        for term in triple:
+            if isinstance(term, URIRef) and (found := NOT_IN_IRI.search(term)):
+                raise OntologyError(f"{source}: {shown(str(term))!r} is not a valid IRI (it holds {found.group()!r})")
 
 
 def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
     """Read every action's three layers and role bindings with the shipped queries, and check them."""
+    found = _actions(graph, source)
     rows = _event_chains(graph, source)
     topologies = _topologies(graph, source)
     steps = _primitive_steps(graph, source)
     defaults, overrides = _role_bindings(graph, source)
-    results = defaultdict(list)
-    for result in queries.run("actions", graph):
-        results[local_name(result.action)].append(result)
     actions = []
-    for action_id, found in results.items():
-        result = found[0]  # an action under two categories keeps the first (sorted) one
-        approaches = {str(r.approachFrom) for r in found if r.approachFrom is not None}
+    for iri, results in found.items():
+        action_id = local_name(iri)
+        result = results[0]  # an action under two categories keeps the first (sorted) one
+        approaches = {str(r.approachFrom) for r in results if r.approachFrom is not None}
         if len(approaches) > 1 or not approaches <= set(APPROACHES):
             raise OntologyError(f"{source}: action {action_id} approaches from {', '.join(sorted(approaches))}; give "
                                 f"one of {', '.join(APPROACHES)}")
-        if action_id not in topologies:
+        if iri not in topologies:
             raise OntologyError(f"{source}: action {action_id} permits no topology (layer 2 missing)")
-        if action_id not in steps:
+        if iri not in steps:
             raise OntologyError(f"{source}: action {action_id} has no movement primitives (layer 3 missing)")
-        action_rows = rows.get(action_id, ())
+        action_rows = rows.get(iri, ())
         if not action_rows:
             raise OntologyError(f"{source}: action {action_id}: its event chain has no rows with cells (layer 1)")
-        bindings = _bindings_for(action_id, action_rows, steps[action_id], defaults, overrides, source)
+        bindings = _bindings_for(action_id, action_rows, steps[iri], defaults, overrides.get(iri, {}), source)
         actions.append(ActionDefinition(
             id=action_id,
             label=str(result.label or action_id),
@@ -161,11 +187,11 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
             comment=str(result.comment or ""),
             category=local_name(result.category) if result.category else "Action",
             rows=action_rows,
-            topologies=frozenset(topologies[action_id]),
-            steps=steps[action_id],
+            topologies=frozenset(topologies[iri]),
+            steps=steps[iri],
             bindings=bindings,
             knowledge=str(result.knowledge) if result.knowledge is not None else None,
-            iri=str(result.action),
+            iri=iri,
             approach=approaches.pop() if approaches else APPROACHES[0],  # the first is the default
         ))
     if not actions:
@@ -173,85 +199,155 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
     return tuple(sorted(actions, key=lambda action: action.id))
 
 
-def _number(value, kind, what: str, source: str):
-    """``value`` (an RDF literal or None) as an int or float; raise OntologyError naming ``what`` otherwise."""
+def _actions(graph: Graph, source: str) -> dict[str, list]:
+    """The rows of queries/actions.rq by action IRI. The action's id is the IRI's last part: raise OntologyError
+    when that is no valid id, or another action's id too."""
+    found: dict[str, list] = defaultdict(list)
+    for result in queries.run("actions", graph):
+        if not isinstance(result.action, URIRef):
+            raise OntologyError(f"{source}: an action is a blank node; give each action class an IRI")
+        found[str(result.action)].append(result)
+    named: dict[str, str] = {}
+    for iri in found:
+        action_id = local_name(iri)
+        if not NAME_PATTERN.match(action_id):
+            raise OntologyError(f"{source}: action <{iri}> has the id {action_id!r} (its IRI's last part), which is "
+                                f"not a valid action id ({NAME_RULE})")
+        if action_id in named:
+            raise OntologyError(f"{source}: two actions have the id {action_id}: <{named[action_id]}> and <{iri}>; "
+                                "give them different names")
+        named[action_id] = iri
+    return found
+
+
+def _one_value_each(results: list, key: str, properties: dict[str, str], kind: str, source: str) -> None:
+    """Raise OntologyError naming the node and the property when a node of the column ``key`` of query results has
+    several values in one of the columns ``properties`` ({column: the property it reads}), each of which is
+    single-valued (a query repeats its node for every value)."""
+    values: dict[tuple, set] = defaultdict(set)
+    for result in results:
+        node = getattr(result, key)
+        for column in properties:
+            if node is not None and getattr(result, column) is not None:
+                values[(node, column)].add(getattr(result, column))
+    for (node, column), found in values.items():
+        if len(found) > 1:
+            listed = ", ".join(sorted(local_name(v) if isinstance(v, URIRef) else str(v) for v in found))
+            raise OntologyError(f"{source}: {kind} {local_name(node)} has {len(found)} values of {properties[column]} "
+                                f"({listed}); give one")
+
+
+def _number(value, what: str, source: str, whole: bool = False) -> float | int:
+    """``value`` (an RDF literal or None) as a finite float, or as an int when ``whole``; raise OntologyError naming
+    ``what`` and the value otherwise (missing, text, 0.5 for a whole number, NaN, inf)."""
+    if value is None:
+        raise OntologyError(f"{source}: {what} is missing")
+    number = value.toPython() if isinstance(value, Literal) else value
     try:
-        if value is None:
-            raise ValueError
-        return kind(value)
-    except (ValueError, TypeError):
-        raise OntologyError(f"{source}: {what} must be a number, got {value!r}") from None
+        number = float(number)
+    except (TypeError, ValueError, OverflowError):
+        number = math.nan
+    if not math.isfinite(number) or (whole and not number.is_integer()):
+        raise OntologyError(f"{source}: {what} must be a {'whole' if whole else 'finite'} number, got {shown(value)}")
+    return int(number) if whole else number
 
 
 def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, ...]]:
+    """Every action's event chain rows, by action IRI."""
+    results = queries.run("event_chains", graph)
+    _one_value_each(results, "row", {"firstRole": "aff:firstRole", "secondRole": "aff:secondRole"}, "row", source)
+    _one_value_each(results, "cell", {"keyframe": "aff:keyframe", "symbol": "aff:hasRelation"}, "cell", source)
     cells: dict[str, dict[str, dict]] = defaultdict(dict)
-    for result in queries.run("event_chains", graph):
+    for result in results:
         action_id = local_name(result.action)
         row_name = local_name(result.row)
         if result.firstRole is None or result.secondRole is None:
             raise OntologyError(f"{source}: action {action_id}, row {row_name}: a row needs a firstRole and a "
                                 "secondRole")
-        row = cells[action_id].setdefault(str(result.row), {
+        row = cells[str(result.action)].setdefault(str(result.row), {
             "roles": (local_name(result.firstRole), local_name(result.secondRole)), "cells": {}})
         if result.cell is None:
             raise OntologyError(f"{source}: action {action_id}, row {row_name} has no cells")
         symbol = str(result.symbol) if result.symbol is not None else None
         if symbol not in SYMBOLS:
-            raise OntologyError(f"{source}: action {action_id}, row {row_name} has a cell whose relation is "
-                                f"{symbol!r}, not T, N or A")
-        keyframe = _number(result.keyframe, int, f"the keyframe of a cell of {action_id}, row {row_name}", source)
+            raise OntologyError(f"{source}: action {action_id}, row {row_name}: cell {local_name(result.cell)} "
+                                + ("has no relation with a symbol" if symbol is None else
+                                   f"has a relation whose symbol is {shown(symbol)!r}") + ", not T, N or A")
+        keyframe = _number(result.keyframe, f"the keyframe of a cell of {action_id}, row {row_name}", source,
+                           whole=True)
         if keyframe in row["cells"]:
             raise OntologyError(f"{source}: action {action_id}, row {row_name} has two cells at keyframe {keyframe}")
         row["cells"][keyframe] = symbol
     chains = {}
-    for action_id, action_rows in cells.items():
+    for iri, action_rows in cells.items():
         built = []
         for row in action_rows.values():
             keyframes = sorted(row["cells"])
             if keyframes != list(range(len(keyframes))):
-                raise OntologyError(f"{source}: action {action_id}, row {'-'.join(row['roles'])}: keyframes "
+                raise OntologyError(f"{source}: action {local_name(iri)}, row {'-'.join(row['roles'])}: keyframes "
                                     f"{keyframes} are not 0, 1, 2, ...")
             built.append(EventChainRow(*row["roles"], tuple(row["cells"][k] for k in keyframes)))
         if len({len(row.relations) for row in built}) != 1:
-            raise OntologyError(f"{source}: action {action_id}: the rows of its event chain differ in length")
-        chains[action_id] = tuple(sorted(built, key=lambda row: (row.first, row.second)))
+            raise OntologyError(f"{source}: action {local_name(iri)}: the rows of its event chain differ in length")
+        chains[iri] = tuple(sorted(built, key=lambda row: (row.first, row.second)))
     return chains
 
 
 def _topologies(graph: Graph, source: str) -> dict[str, set[int]]:
+    """The topologies each action permits, by action IRI."""
+    results = queries.run("topologies", graph)
+    _one_value_each(results, "topology", {"number": "aff:topologyNumber"}, "topology", source)
     permitted: dict[str, set[int]] = defaultdict(set)
-    for result in queries.run("topologies", graph):
-        action_id = local_name(result.action)
-        permitted[action_id].add(_number(result.number, int, f"the topologyNumber of {local_name(result.topology)} "
-                                         f"(permitted by {action_id})", source))
+    for result in results:
+        name = local_name(result.topology)
+        number = _number(result.number, f"the topologyNumber of {name} (permitted by {local_name(result.action)})",
+                         source, whole=True)
+        if number not in TOPOLOGY_TYPES:
+            raise OntologyError(f"{source}: {name} has topologyNumber {number}, but the topologies of Fig. 4 are "
+                                f"{', '.join(map(str, TOPOLOGY_TYPES))}")
+        permitted[str(result.action)].add(number)
     return permitted
 
 
 def _primitive_steps(graph: Graph, source: str) -> dict[str, tuple[PrimitiveStep, ...]]:
+    """Every action's movement primitives in order, by action IRI."""
+    results = queries.run("primitives", graph)
+    _one_value_each(results, "step", {"stepIndex": "aff:stepIndex", "command": "aff:primitive",
+                                      "role": "aff:targetRole", "transform": "aff:transform"}, "step", source)
+    _one_value_each(results, "transform", {"direction": "aff:offsetDirection", "offset": "aff:offsetMetres"},
+                    "transform", source)
     steps: dict[str, list[PrimitiveStep]] = defaultdict(list)
-    for result in queries.run("primitives", graph):
+    for result in results:
         action_id, step_name = local_name(result.action), local_name(result.step)
         if result.command is None:
             raise OntologyError(f"{source}: action {action_id}, step {step_name} names no primitive with a command")
         transform = None
         if result.transform is not None:
-            if result.direction is None:
-                raise OntologyError(f"{source}: transform {local_name(result.transform)} lacks offsetDirection")
-            transform = Transform(local_name(result.transform), str(result.direction),
-                                  _number(result.offset, float, f"offsetMetres of {local_name(result.transform)}",
-                                          source))
-        steps[action_id].append(PrimitiveStep(
-            _number(result.stepIndex, int, f"the stepIndex of {step_name}", source), str(result.command),
+            transform = _transform(result.transform, result.direction, result.offset, source)
+        steps[str(result.action)].append(PrimitiveStep(
+            _number(result.stepIndex, f"the stepIndex of {step_name}", source, whole=True), str(result.command),
             local_name(result.role) if result.role is not None else None, transform, str(result.step)))
-    for action_id, action_steps in steps.items():
+    for iri, action_steps in steps.items():
         indices = [step.index for step in action_steps]
         if sorted(indices) != list(range(1, len(indices) + 1)):
-            raise OntologyError(f"{source}: action {action_id}: primitive step indices {sorted(indices)} are not "
-                                "1, 2, 3, ...")
-    return {action_id: tuple(sorted(s, key=lambda step: step.index)) for action_id, s in steps.items()}
+            raise OntologyError(f"{source}: action {local_name(iri)}: primitive step indices {sorted(indices)} are "
+                                "not 1, 2, 3, ...")
+    return {iri: tuple(sorted(s, key=lambda step: step.index)) for iri, s in steps.items()}
+
+
+def _transform(node, direction, offset, source: str) -> Transform:
+    """A move's transform T: a known offsetDirection and a finite offsetMetres, or OntologyError."""
+    name = local_name(node)
+    if direction is None:
+        raise OntologyError(f"{source}: transform {name} lacks offsetDirection")
+    if str(direction) not in OFFSET_DIRECTIONS:
+        raise OntologyError(f"{source}: transform {name} has offsetDirection {shown(direction)!r}; give one of "
+                            f"{', '.join(OFFSET_DIRECTIONS)}")
+    return Transform(name, str(direction), _number(offset, f"offsetMetres of {name}", source))
 
 
 def _role_bindings(graph: Graph, source: str):
+    """The default binding of each role, and the bindings actions override them with (by action IRI)."""
     defaults: dict[str, RoleBinding] = {}
     overrides: dict[str, dict[str, RoleBinding]] = defaultdict(dict)
     for result in queries.run("role_bindings", graph):
@@ -263,7 +359,7 @@ def _role_bindings(graph: Graph, source: str):
         if (binding.kind in RELATIVE_KINDS) != (binding.relative_to is not None):
             raise OntologyError(f"{source}: a {binding.kind} binding of role {binding.role} "
                                 + ("needs relativeTo" if binding.kind in RELATIVE_KINDS else "takes no relativeTo"))
-        where = defaults if result.action is None else overrides[local_name(result.action)]
+        where = defaults if result.action is None else overrides[str(result.action)]
         if binding.role in where and where[binding.role] != binding:
             owner = "" if result.action is None else f"action {local_name(result.action)}: "
             raise OntologyError(f"{source}: {owner}role {binding.role} has two different bindings; give one")
@@ -276,9 +372,10 @@ def _role_bindings(graph: Graph, source: str):
 
 
 def _bindings_for(action_id, rows, steps, defaults, overrides, source) -> tuple[RoleBinding, ...]:
-    """The binding of every role the action needs, ordered so that each comes after the role it derives from."""
+    """The binding of every role the action needs (``overrides``: the action's own, by role), ordered so that each
+    comes after the role it derives from."""
     def rule(role: str) -> RoleBinding:
-        binding = overrides[action_id].get(role) or defaults.get(role)
+        binding = overrides.get(role) or defaults.get(role)
         if binding is None:
             raise OntologyError(f"{source}: action {action_id} uses role {role}, which has no binding rule")
         return binding

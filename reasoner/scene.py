@@ -16,20 +16,25 @@ from __future__ import annotations
 
 import json
 import re
+import reprlib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
-import networkx as nx
 from rdflib import Graph, Literal, Namespace, URIRef
 from rdflib.namespace import RDF, RDFS
 
 from . import queries
 from .errors import SceneError
-from .vocabulary import AFF
+from .inputs import input_file, quiet_rdflib, shown
+from .vocabulary import AFF, NAME_PATTERN, NAME_RULE
 
 HAND_ID = "hand"
-ID_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+# What a scene's text cannot hold: lone surrogates (no Unicode), and the control characters XML 1.0 cannot hold
+# (all but tab and line breaks); a name, which is one line, holds no control character at all.
+NOT_TEXT = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+NOT_NAME = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff\ufffe\uffff]")
 SCENE_FIELDS = {"name", "objects", "touching", "comment", "clouds"}
 OBJECT_FIELDS = {"id", "label", "on", "hand", "comment"}
 ADDED_HAND_COMMENT = "added by the reasoner: the scene names no hand"
@@ -77,13 +82,17 @@ class Scene:
 
 def make_scene(name: str, objects, touching=(), comment: str | None = None, clouds: str | None = None,
                source: str = "scene") -> Scene:
-    """Check objects and touching pairs, add the robot's hand if none is given, and return the Scene."""
-    objects = list(objects)
-    ids = [obj.id for obj in objects]
+    """Check objects (SceneObject values) and touching pairs (two ids each), add the robot's hand if none is given,
+    and return the Scene; raise SceneError naming what is wrong."""
+    _check_text(name, "'name'", source, NOT_NAME)
+    if comment is not None:
+        _check_text(comment, "'comment'", source)
+    if clouds is not None and not isinstance(clouds, str):
+        raise SceneError(f"{source}: 'clouds' must be a string")
+    objects = _as_list(objects, "the objects", source)
     for obj in objects:
-        if not isinstance(obj.id, str) or not ID_PATTERN.match(obj.id):
-            raise SceneError(f"{source}: object id {obj.id!r} is not valid (use letters, digits, '_', '-', '.', "
-                             "starting with a letter or '_')")
+        _check_object(obj, source)
+    ids = [obj.id for obj in objects]
     duplicates = sorted({i for i in ids if ids.count(i) > 1})
     if duplicates:
         raise SceneError(f"{source}: object id {duplicates[0]!r} is given twice")
@@ -107,18 +116,13 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
             raise SceneError(f"{source}: the hand {obj.id!r} cannot rest on an object")
         if obj.on in hands:
             raise SceneError(f"{source}: object {obj.id!r} rests on the hand {obj.on!r}; the hand supports nothing")
-    supports = nx.DiGraph((obj.id, obj.on) for obj in objects if obj.on is not None)
-    try:
-        cycle = nx.find_cycle(supports)
-    except nx.NetworkXNoCycle:
-        cycle = None
+    cycle = _support_cycle(objects)
     if cycle:
-        chain = " -> ".join([edge[0] for edge in cycle] + [cycle[0][0]])
-        raise SceneError(f"{source}: the supports form a cycle: {chain}")
+        raise SceneError(f"{source}: the supports form a cycle: {' -> '.join(cycle + [cycle[0]])}")
     pairs = set()
-    for pair in touching:
+    for pair in _as_list(touching, "'touching'", source):
         if not isinstance(pair, (list, tuple)) or len(pair) != 2 or not all(isinstance(p, str) for p in pair):
-            raise SceneError(f"{source}: a touching pair must be two object ids, got {pair!r}")
+            raise SceneError(f"{source}: a touching pair must be two object ids, got {reprlib.repr(pair)}")
         a, b = pair
         for end in (a, b):
             if end not in known:
@@ -133,33 +137,93 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
     return Scene(name, tuple(objects), frozenset(pairs), comment, clouds)
 
 
+def _as_list(value, what: str, source: str) -> list:
+    """``value``, an iterable that is no string or mapping, as a list; raise SceneError otherwise."""
+    if isinstance(value, (str, bytes, dict)) or not isinstance(value, Iterable):
+        raise SceneError(f"{source}: {what} must be a list, got {type(value).__name__}")
+    return list(value)
+
+
+def _check_object(obj, source: str) -> None:
+    """Raise SceneError unless ``obj`` is a SceneObject with a valid id, text label and comment, an id or None as
+    support, and true or false as hand."""
+    if not isinstance(obj, SceneObject):
+        raise SceneError(f"{source}: a scene object must be a SceneObject, got {type(obj).__name__}")
+    if not isinstance(obj.id, str) or not NAME_PATTERN.match(obj.id):
+        raise SceneError(f"{source}: object id {reprlib.repr(obj.id)} is not valid ({NAME_RULE})")
+    for key in ("label", "comment"):
+        if getattr(obj, key) is not None:
+            _check_text(getattr(obj, key), f"object {obj.id!r}: {key!r}", source)
+    if obj.on is not None and not isinstance(obj.on, str):
+        raise SceneError(f"{source}: object {obj.id!r}: 'on' must be a string")
+    if not isinstance(obj.hand, bool):
+        raise SceneError(f"{source}: object {obj.id!r}: 'hand' must be true or false")
+
+
+def _check_text(text, what: str, source: str, forbidden: re.Pattern = NOT_TEXT) -> None:
+    """Raise SceneError unless ``text`` is a string free of the ``forbidden`` characters (NOT_TEXT or NOT_NAME),
+    which RDF/XML, Unicode or a one-line name cannot hold."""
+    if not isinstance(text, str):
+        raise SceneError(f"{source}: {what} must be a string")
+    found = forbidden.search(text)
+    if found is None:
+        return
+    char = found.group()
+    if "\ud800" <= char <= "\udfff":
+        raise SceneError(f"{source}: {what} holds {char!r}, a lone surrogate, which is not valid Unicode")
+    if forbidden is NOT_NAME:
+        raise SceneError(f"{source}: {what} holds the character {char!r}; a name is one line of printable text")
+    raise SceneError(f"{source}: {what} holds the character {char!r}, which XML cannot hold")
+
+
+def _support_cycle(objects) -> list[str] | None:
+    """The ids along a cycle of supports, or None. Each object rests on at most one, so a walk up the supports from
+    each object, stopped at an object walked from before, visits every object once."""
+    support = {obj.id: obj.on for obj in objects if obj.on is not None}
+    done: set[str] = set()
+    for start in support:
+        walk: dict[str, int] = {}  # id -> its position on this walk
+        node = start
+        while node in support and node not in done and node not in walk:
+            walk[node] = len(walk)
+            node = support[node]
+        if node in walk:
+            return list(walk)[walk[node]:]
+        done.update(walk)
+    return None
+
+
 def read_scene(path: str | Path) -> Scene:
     """Read a scene from a ``.json`` or Turtle (``.ttl``) file; raise SceneError naming what is wrong."""
-    path = Path(path)
-    if not path.exists():
-        raise SceneError(f"{path}: no such scene file")
-    if not path.is_file():
-        raise SceneError(f"{path}: not a file")
+    path = input_file(path, "scene file", SceneError)
     if path.suffix.lower() in (".ttl", ".turtle"):
         graph = Graph()
         try:
-            graph.parse(path, format="turtle")
+            with quiet_rdflib():
+                graph.parse(path, format="turtle")
         except Exception as error:  # rdflib's Turtle parser raises several unrelated exception types
-            raise SceneError(f"{path}: not valid Turtle ({str(error).strip().splitlines()[0]})") from None
+            raise SceneError(f"{path}: not valid Turtle ({_turtle_reason(error)})") from None
         return scene_from_graph(graph, str(path), default_name=path.stem)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8-sig"))  # with or without a byte order mark
+    except RecursionError:
+        raise SceneError(f"{path}: not valid JSON (nested too deeply)") from None
     except (ValueError, UnicodeDecodeError) as error:
         raise SceneError(f"{path}: not valid JSON ({error})") from None
     except OSError as error:
         raise SceneError(f"{path}: cannot be read ({error.strerror})") from None
     scene = scene_from_dict(data, str(path), default_name=path.stem)
     if scene.clouds is not None:
-        clouds = (path.parent / scene.clouds).resolve()
-        if not clouds.is_file():
-            raise SceneError(f"{path}: the clouds file {scene.clouds!r} does not exist")
+        clouds = input_file(path.parent / scene.clouds, "clouds file", SceneError).resolve()
         scene = Scene(scene.name, scene.objects, scene.touching, scene.comment, str(clouds))
     return scene
+
+
+def _turtle_reason(error: Exception) -> str:
+    """rdflib's reason for rejecting a Turtle file, on one line: where, and what it expected (the quoted text that
+    follows it left out)."""
+    text = " ".join(str(error).split(" in:")[0].split())
+    return shown(text) if text else type(error).__name__
 
 
 def scene_from_dict(data, source: str = "scene", default_name: str = "scene") -> Scene:
@@ -175,28 +239,23 @@ def scene_from_dict(data, source: str = "scene", default_name: str = "scene") ->
         if not isinstance(item, dict):
             raise SceneError(f"{source}: object {index + 1} is not a JSON object")
         name = item.get("id", f"number {index + 1}")
-        _check_fields(item, OBJECT_FIELDS, f"{source}: object {name!r}", "an object")
+        _check_fields(item, OBJECT_FIELDS, f"{source}: object {reprlib.repr(name)}", "an object")
         if "id" not in item:
             raise SceneError(f"{source}: object {index + 1} has no 'id'")
-        for key in ("label", "on", "comment"):
+        for key in ("label", "on", "comment"):  # JSON's null is no value of these fields
             if key in item and not isinstance(item[key], str):
-                raise SceneError(f"{source}: object {name!r}: {key!r} must be a string")
-        if "hand" in item and not isinstance(item["hand"], bool):
-            raise SceneError(f"{source}: object {name!r}: 'hand' must be true or false")
+                raise SceneError(f"{source}: object {reprlib.repr(name)}: {key!r} must be a string")
         built.append(SceneObject(item["id"], item.get("label"), item.get("on"), item.get("hand", False),
                                  item.get("comment")))
-    touching = data.get("touching", [])
-    if not isinstance(touching, list):
-        raise SceneError(f"{source}: 'touching' must be a list of pairs")
     for key in ("name", "comment", "clouds"):
         if key in data and not isinstance(data[key], str):
             raise SceneError(f"{source}: {key!r} must be a string")
-    return make_scene(data.get("name", default_name), built, touching, data.get("comment"), data.get("clouds"),
-                      source)
+    return make_scene(data.get("name", default_name), built, data.get("touching", []), data.get("comment"),
+                      data.get("clouds"), source)
 
 
 def _check_fields(item: dict, allowed: set[str], where: str, kind: str) -> None:
-    unknown = sorted(set(item) - allowed)
+    unknown = sorted(set(item) - allowed, key=str)
     if unknown:
         raise SceneError(f"{where} has field {unknown[0]!r}, which the scene format does not define for {kind} "
                          f"(fields: {', '.join(sorted(allowed))})")
@@ -281,34 +340,34 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
     name = default_name
     for node in scenes:
         _check_predicates(graph, node, TURTLE_SCENE_PREDICATES, source, "the scene")
-        name = str(graph.value(node, AFF.sceneName) or graph.value(node, RDFS.label) or default_name)
+        name = str(_single(graph, node, AFF.sceneName, source, "the scene")
+                   or _single(graph, node, RDFS.label, source, "the scene") or default_name)
     rows = queries.run("scene_objects", graph)
     if not rows:
         raise SceneError(f"{source}: the file has no aff:SceneObject")
-    typed = {row.object for row in rows}
+    nodes = list(dict.fromkeys(row.object for row in rows))  # a row per value of each property: one per object
+    typed, hands = set(nodes), {row.object for row in rows if bool(row.hand)}
     for predicate in (AFF.objectId, AFF.restsOn, AFF.touches, AFF.inScene):
         for subject in graph.subjects(predicate, None):
             if subject not in typed:
-                raise SceneError(f"{source}: {_iri_tail(subject)!r} has aff:{_iri_tail(predicate)} but is not typed "
+                raise SceneError(f"{source}: {_iri_tail(subject)!r} has {_prefixed(predicate)} but is not typed "
                                  "aff:SceneObject or aff:Hand")
-    for node in typed:
+    for node in nodes:
         if not isinstance(node, URIRef):
             raise SceneError(f"{source}: a scene object is a blank node; give each object an IRI")
     ids: dict[URIRef, str] = {}
-    for row in rows:
-        ids[row.object] = str(row.id) if row.id is not None else _iri_tail(row.object)
-    objects = {}
-    for row in rows:
-        _check_predicates(graph, row.object, TURTLE_OBJECT_PREDICATES, source, f"object {ids[row.object]!r}")
-        supports = set(graph.objects(row.object, AFF.restsOn))
-        if len(supports) > 1:
-            raise SceneError(f"{source}: object {ids[row.object]!r} rests on {len(supports)} objects; give one")
-        support = next(iter(supports), None)
+    for node in nodes:
+        given = _single(graph, node, AFF.objectId, source, f"object {_iri_tail(node)!r}")
+        ids[node] = str(given) if given is not None else _iri_tail(node)
+    objects = []
+    for node in nodes:
+        where = f"object {ids[node]!r}"
+        _check_predicates(graph, node, TURTLE_OBJECT_PREDICATES, source, where)
+        support = _single(graph, node, AFF.restsOn, source, where)
         if support is not None and support not in ids:
-            raise SceneError(f"{source}: object {ids[row.object]!r} rests on {_iri_tail(support)!r}, which is not an "
-                             "aff:SceneObject")
-        objects[row.object] = SceneObject(ids[row.object], _text(row.label), ids.get(support),
-                                          bool(row.hand), _text(row.comment))
+            raise SceneError(f"{source}: {where} rests on {_iri_tail(support)!r}, which is not an aff:SceneObject")
+        objects.append(SceneObject(ids[node], _text(_single(graph, node, RDFS.label, source, where)), ids.get(support),
+                                   node in hands, _text(_single(graph, node, RDFS.comment, source, where))))
     touching = []
     for a, b in graph.subject_objects(AFF.touches):
         for end in (a, b):
@@ -316,7 +375,22 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
                 raise SceneError(f"{source}: a touching pair names {_iri_tail(end)!r}, which is not an "
                                  "aff:SceneObject")
         touching.append((ids[a], ids[b]))
-    return make_scene(name, list(objects.values()), touching, None, None, source)
+    return make_scene(name, objects, touching, None, None, source)
+
+
+def _single(graph: Graph, node, predicate: URIRef, source: str, where: str):
+    """The one value of a single-valued property of ``node``, or None; raise SceneError naming ``where`` and the
+    property when it has several."""
+    values = sorted(set(graph.objects(node, predicate)))
+    if len(values) > 1:
+        listed = ", ".join(repr(_iri_tail(v) if isinstance(v, URIRef) else shown(v)) for v in values)
+        raise SceneError(f"{source}: {where} has {len(values)} values of {_prefixed(predicate)} ({listed}); give one")
+    return values[0] if values else None
+
+
+def _prefixed(predicate: URIRef) -> str:
+    """A property of the scene format as its prefixed name: aff:objectId, rdfs:label ..."""
+    return ("rdfs:" if predicate in (RDFS.label, RDFS.comment) else "aff:") + _iri_tail(predicate)
 
 
 def _check_predicates(graph: Graph, node, allowed: set, source: str, where: str) -> None:

@@ -1,9 +1,14 @@
 """The ontology's namespace and the few vocabulary terms the code names (structure, never action knowledge)."""
 
+import re
+
 from rdflib import Namespace
 
 ONTOLOGY_IRI = "https://w3id.org/manipulation-affordances/ontology"
 AFF = Namespace(ONTOLOGY_IRI + "#")
+# The names of scene objects and of actions: letters, digits, '_', '-' and '.', starting with a letter or '_'.
+NAME_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+NAME_RULE = "use letters, digits, '_', '-', '.', starting with a letter or '_'"
 
 
 def local_name(iri: str) -> str:

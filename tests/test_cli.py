@@ -6,11 +6,12 @@ import subprocess
 import sys
 
 import pytest
-from rdflib import Graph
+from rdflib import Graph, Literal, URIRef
+from rdflib.namespace import OWL, RDFS
 
 from conftest import ROOT, SCENES
 from reasoner.cli import main
-from reasoner.vocabulary import AFF
+from reasoner.vocabulary import AFF, ONTOLOGY_IRI
 
 
 def afford(*args):
@@ -79,6 +80,8 @@ def test_check_runs_hermit(capsys):
     assert "consistent (HermiT)" in capsys.readouterr().out
 
 
+LONG = "x" * 5000
+SHORTENED = "x" * 60 + "..." + "x" * 40  # how a message shows LONG
 BAD_CALLS = [
     (["analyze", "scenes/none.json", "--main", "cup"], "no such scene file"),
     (["analyze", "scenes/scene1.json", "--main", "mug"], "main 'mug' is not an object of scene 'scene 1'"),
@@ -92,16 +95,95 @@ BAD_CALLS = [
     (["sparql", "scenes/scene1.json", "scenes/scene1_clouds.npz"], "cannot be read as a text file"),
     (["export", "scenes/scene1.json", "--format", "turtle", "-o", "/nonexistent/dir/x.ttl"], "cannot be written"),
     (["check", "--ontology", "scenes/scene1.json"], "not an OWL ontology"),
-    (["analyze", "scenes", "--main", "cup"], "scenes: not a file"),
+    (["analyze", "scenes", "--main", "cup"], "scenes: is a directory, not a scene file"),
+    (["sparql", "scenes/scene1.json", "queries"], "queries: is a directory, not a query file"),
+    (["analyze", LONG, "--main", "cup"], f"{SHORTENED}: cannot be read (File name too long)"),
+    (["sparql", "scenes/scene1.json", LONG], f"{SHORTENED}: cannot be read (File name too long)"),
+    (["analyze", "scenes/scene1.json", "--main", "cup", "--ontology", LONG], "cannot be read (File name too long)"),
+    (["table2", "--ontology", LONG], "cannot be read (File name too long)"),
+    (["check", "--ontology", LONG], "cannot be read (File name too long)"),
+    (["export", "scenes/scene1.json", "--format", "xml", "-o", ""], "--output: the file name is empty"),
+    (["export", "scenes/scene1.json", "--format", "xml", "-o", LONG], "cannot be written (File name too long)"),
 ]
 
 
-@pytest.mark.parametrize("args, message", BAD_CALLS, ids=[m for _, m in BAD_CALLS])
+@pytest.mark.parametrize("args, message", BAD_CALLS, ids=[m[-50:] for _, m in BAD_CALLS])
 def test_bad_input_exits_2_with_one_line(args, message):
     code, out, err = afford(*args)
     assert code == 2
     assert out == ""
     assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("args", [["analyze", "scenes/scene1.json", "--main", "cup"],
+                                  ["analyze", "scenes/scene1.json", "--main", "cup", "--json"],
+                                  ["sparql", "scenes/scene1.json", "queries/examples/objects_that_afford_grasping.rq"],
+                                  ["sparql", "scenes/scene1.json", "queries/examples/objects_that_afford_grasping.rq",
+                                   "--format", "csv"],
+                                  ["export", "scenes/scene1.json", "--format", "turtle"],
+                                  ["table2"]], ids=lambda args: " ".join(args[:1] + args[3:]))
+def test_output_that_cannot_be_written_exits_2_with_one_line(args):
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "reasoner.cli", *args], stdout=full, stderr=subprocess.PIPE,
+                              text=True, cwd=ROOT)
+    assert done.returncode == 2 and done.stderr == "afford: error: cannot write to standard output (No space left on " \
+                                                   "device)\n"
+    closed = subprocess.run(["sh", "-c", 'exec "$0" -m reasoner.cli "$@" >&-', sys.executable, *args],
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    assert closed.returncode == 2 and closed.stderr == "afford: error: standard output is closed, and the results " \
+                                                       "are printed there\n"
+
+
+def test_a_reader_that_stops_reading_ends_afford_quietly():
+    process = subprocess.Popen([sys.executable, "-m", "reasoner.cli", "export", "scenes/scene1.json", "--format",
+                                "turtle"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    process.stdout.read(10)
+    process.stdout.close()
+    assert process.wait() == 0 and process.stderr.read() == b""
+
+
+def test_export_to_a_file_needs_no_standard_output(tmp_path):
+    out = tmp_path / "scene1.owl"
+    done = subprocess.run(["sh", "-c", 'exec "$0" -m reasoner.cli "$@" >&-', sys.executable, "export",
+                           "scenes/scene1.json", "--format", "xml", "-o", str(out)], stderr=subprocess.PIPE, cwd=ROOT)
+    assert done.returncode == 0 and done.stderr == b"" and out.stat().st_size > 0
+
+
+def test_check_fails_for_an_unsatisfiable_class(tmp_path):
+    g = Graph()
+    g.parse(ROOT / "ontology/manipulation.owl", format="xml")
+    g.add((AFF.push, OWL.disjointWith, AFF.HandMainSupportAction))  # push is one of them, so it can have no member
+    path = tmp_path / "unsatisfiable.owl"
+    g.serialize(path, format="xml")
+    code, out, err = afford("check", "--ontology", path)
+    assert code == 1 and "unsatisfiable classes: push" in out and err == ""
+
+
+def test_check_names_why_an_import_cannot_be_read_in_one_line(tmp_path):
+    (tmp_path / "broken.owl").write_text('<?xml version="1.0"?>\n<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/'
+                                         '22-rdf-syntax-ns#">', encoding="utf-8")
+    g = Graph()
+    g.parse(ROOT / "ontology/manipulation.owl", format="xml")
+    g.add((URIRef(ONTOLOGY_IRI), OWL.imports, URIRef((tmp_path / "broken.owl").as_uri())))
+    path = tmp_path / "importing.owl"
+    g.serialize(path, format="xml")
+    code, out, err = afford("check", "--ontology", path)
+    assert code == 2 and out == ""
+    assert err.startswith(f"afford: error: {path}: owlready2 cannot load it (RDF/XML parsing error in file "
+                          f"{tmp_path / 'broken.owl'}, line 2") and err.count("\n") == 1
+
+
+def test_export_as_xml_keeps_text_with_tabs_line_breaks_and_any_script(tmp_path):
+    text = "a\tb\nc \"q\" <x> & é ☃ 😀"
+    scene = tmp_path / "texts.json"
+    scene.write_text(json.dumps({"name": "texts", "comment": text,
+                                 "objects": [{"id": "table", "label": text, "comment": text}]}), encoding="utf-8")
+    out = tmp_path / "texts.owl"
+    assert main(["export", str(scene), "--format", "xml", "-o", str(out)]) == 0
+    graph = Graph()
+    graph.parse(out, format="xml")
+    table = next(graph.subjects(AFF.objectId, Literal("table")))
+    assert str(graph.value(table, RDFS.label)) == text and str(graph.value(table, RDFS.comment)) == text
 
 
 def test_bad_scene_file_exits_2(tmp_path):

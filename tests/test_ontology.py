@@ -1,7 +1,11 @@
 """The action ontology: OWL 2 DL that HermiT finds consistent, every term labelled and explained, the actions of
 Tables 1 and 2 with their three layers, and actions added the way Protégé would need no code change."""
 
+import logging
+import re
 import shutil
+import time
+from pathlib import Path
 
 import pytest
 from rdflib import Graph, Literal, URIRef
@@ -162,12 +166,28 @@ def test_editing_a_layer_in_rdf_changes_the_verdict(tmp_path):
     assert analyse(load_knowledge_base(edited, cache=False), scene, "a").verdict("push") == "denied"
 
 
+RDF_OPEN = ('<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" '
+            'xmlns:owl="http://www.w3.org/2002/07/owl#"><owl:Ontology rdf:about="urn:x"/>')
+LAUGHS = ('<?xml version="1.0"?>\n<!DOCTYPE lolz [<!ENTITY lol "lol">'
+          + "".join(f'<!ENTITY lol{i} "{f"&lol{i - 1};" * 10 if i > 1 else "&lol;" * 10}">' for i in range(1, 10))
+          + ']>\n' + RDF_OPEN + '<rdf:Description rdf:about="urn:x"><rdfs:comment '
+          'xmlns:rdfs="http://www.w3.org/2000/01/rdf-schema#">&lol9;</rdfs:comment></rdf:Description></rdf:RDF>')
 BAD_ONTOLOGIES = [
     ("not xml at all", "not an OWL ontology in RDF/XML"),
     ("<a><b></a>", "not an OWL ontology in RDF/XML"),
     ('<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#"/>', "declares no owl:Ontology"),
-    ('<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:owl="http://www.w3.org/2002/07/owl#">'
-     '<owl:Ontology rdf:about="urn:x"/></rdf:RDF>', "defines no actions"),
+    (RDF_OPEN + "</rdf:RDF>", "defines no actions"),
+    (RDF_OPEN + '<rdf:Description rdf:nodeID="1bad"/></rdf:RDF>', "rdf:nodeID value is not a valid NCName: 1bad"),
+    (RDF_OPEN + '<rdf:Description rdf:about="urn:a" rdf:parseType="Bogus"><x/></rdf:Description></rdf:RDF>',
+     "Invalid property attribute URI"),
+    (RDF_OPEN + '<rdf:Description rdf:about="urn:a"><rdf:Description/></rdf:Description></rdf:RDF>',
+     "Invalid property element URI"),
+    ('<?xml version="1.0" encoding="bogus-enc"?>' + RDF_OPEN + "</rdf:RDF>", "unknown encoding: bogus-enc"),
+    (LAUGHS, "declares the DTD entity 'lol1', which is external, a parameter entity, made of other entities"),
+    ('<?xml version="1.0"?><!DOCTYPE rdf:RDF [<!ENTITY e SYSTEM "file:///etc/passwd">]>' + RDF_OPEN + "</rdf:RDF>",
+     "declares the DTD entity 'e', which is external"),
+    ('<?xml version="1.0"?><!DOCTYPE rdf:RDF [<!ENTITY long "' + "x" * 1001 + '">]>' + RDF_OPEN + "</rdf:RDF>",
+     "declares the DTD entity 'long'"),
 ]
 
 
@@ -178,6 +198,67 @@ def test_an_ontology_file_that_is_not_usable_gets_a_one_line_error(tmp_path, tex
     with pytest.raises(OntologyError) as error:
         load_knowledge_base(path, cache=False)
     assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_dtd_entities_are_refused_before_they_expand(tmp_path):
+    path = tmp_path / "laughs.owl"
+    path.write_text(LAUGHS.replace('version="1.0"?>', 'version="1.0" encoding="utf-16"?>'), encoding="utf-16")
+    started = time.perf_counter()
+    with pytest.raises(OntologyError, match="declares the DTD entity 'lol1'"):
+        load_knowledge_base(path, cache=False)
+    assert time.perf_counter() - started < 1  # ten to the ninth 'lol's would take minutes
+
+
+def test_an_ontology_abbreviating_namespaces_with_entities_as_protege_writes_them_is_read(tmp_path):
+    owl = "http://www.w3.org/2002/07/owl#"
+    text = (Path(DEFAULT_ONTOLOGY).read_text(encoding="utf-8")
+            .replace('<?xml version="1.0" encoding="utf-8"?>',
+                     f'<?xml version="1.0" encoding="utf-8"?>\n<!DOCTYPE rdf:RDF [\n    <!ENTITY owl "{owl}" >\n]>', 1)
+            .replace(f'rdf:resource="{owl}', 'rdf:resource="&owl;'))
+    assert "&owl;" in text
+    path = tmp_path / "protege.owl"
+    path.write_text(text, encoding="utf-8")
+    assert load_knowledge_base(path, cache=False).actions == load_knowledge_base(cache=False).actions
+
+
+@pytest.mark.parametrize("path, message", [
+    (123, "the ontology file must be given as a path (str or pathlib.Path), got int"),
+    ("", "no ontology file given"),
+    ("x" * 5000 + ".owl", "cannot be read (File name too long)"),
+    ("a\0b.owl", "not a valid file name (embedded null byte)"),
+    (".", "is a directory, not an ontology file"),
+])
+def test_an_ontology_path_that_is_no_file_gets_a_one_line_error(path, message):
+    with pytest.raises(OntologyError) as error:
+        load_knowledge_base(path, cache=False)
+    assert message in str(error.value) and "\n" not in str(error.value) and len(str(error.value)) < 300
+
+
+def copy_of_push(g, iri):
+    """Add an action ``iri`` to graph ``g`` with push's restrictions, as a copy-and-rename in an editor would."""
+    for p, o in list(g.predicate_objects(AFF.push)):
+        g.add((URIRef(iri), p, o))
+
+
+@pytest.mark.parametrize("iri, message", [
+    (ONTOLOGY_IRI + '#we"ird <act> #1', "is not a valid IRI (it holds '\"')"),
+    ("https://example.org/actions/push/", "has the id '' (its IRI's last part), which is not a valid action id"),
+    ("https://example.org/actions#1push", "has the id '1push'"),
+    ("https://example.org/other#push", "two actions have the id push: <https://example.org/other#push> and <"
+                                       + ONTOLOGY_IRI + "#push>"),
+])
+def test_an_action_iri_that_gives_no_valid_unique_id_is_refused_quietly(tmp_path, caplog, iri, message):
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    copy_of_push(g, iri)
+    path = tmp_path / "renamed.owl"
+    g.serialize(path, format="xml")
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        with pytest.raises(OntologyError) as error:
+            load_knowledge_base(path, cache=False)
+    assert message in str(error.value) and "\n" not in str(error.value)
+    assert not [record for record in caplog.records if "valid URI" in record.getMessage()]  # rdflib's warnings
 
 
 def test_a_broken_event_chain_is_named(tmp_path):
@@ -200,6 +281,21 @@ def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
     assert load_knowledge_base().actions == fresh.actions
 
 
+@pytest.mark.parametrize("damage", ["[]", "{}", "not json",
+                                    lambda text: re.sub(r'"topologies": \[[^]]*\]', '"topologies": "12"', text, 1),
+                                    lambda text: re.sub(r'"relations": \[[^]]*\]', '"relations": "N"', text, 1)],
+                         ids=["empty list", "empty object", "not json", "topologies a string", "relations a string"])
+def test_a_cache_of_the_wrong_shape_is_read_afresh(tmp_path, monkeypatch, damage):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    fresh = load_knowledge_base(cache=False)
+    load_knowledge_base()  # writes the cache
+    cache_file, = tmp_path.glob("affordances/actions-*.json")
+    text = cache_file.read_text(encoding="utf-8")
+    cache_file.write_text(damage(text) if callable(damage) else damage, encoding="utf-8")
+    assert load_knowledge_base().actions == fresh.actions
+    assert cache_file.read_text(encoding="utf-8") == text  # and written again
+
+
 @pytest.mark.parametrize("edit, message", [
     (lambda g: [g.remove((AFF.push, RDFS.subClassOf, r)) for r in list(g.objects(AFF.push, RDFS.subClassOf))
                 if g.value(r, OWL.onProperty) == AFF.hasPrimitiveStep], "push has no movement primitives"),
@@ -209,11 +305,31 @@ def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
     (lambda g: g.set((AFF.main_default_binding, AFF.bindingKind, AFF.guessed)), "binding kind guessed"),
     (lambda g: g.remove((AFF.push_hand_main, AFF.secondRole, None)), "row push_hand_main: a row needs a firstRole"),
     (lambda g: g.remove((AFF.push_hand_main, AFF.hasCell, None)), "row push_hand_main has no cells"),
-    (lambda g: g.remove((AFF.push_hand_main_0, AFF.hasRelation, None)), "relation is None, not T, N or A"),
-    (lambda g: g.set((AFF.push_hand_main_0, AFF.keyframe, Literal("first"))), "keyframe of a cell of push"),
+    (lambda g: g.remove((AFF.push_hand_main_0, AFF.hasRelation, None)),
+     "cell push_hand_main_0 has no relation with a symbol, not T, N or A"),
+    (lambda g: g.set((AFF.push_hand_main_0, AFF.hasRelation, AFF.push)),  # a relation without a symbol
+     "cell push_hand_main_0 has no relation with a symbol, not T, N or A"),
+    (lambda g: g.set((AFF.push_hand_main_0, AFF.keyframe, Literal("first"))),
+     "keyframe of a cell of push, row push_hand_main must be a whole number, got first"),
+    (lambda g: g.set((AFF.push_hand_main_0, AFF.keyframe, Literal(0.5))), "must be a whole number, got 0.5"),
+    (lambda g: g.set((AFF.push_hand_main_0, AFF.keyframe, Literal(float("inf")))), "must be a whole number, got inf"),
+    (lambda g: [g.add((AFF.push_hand_main_0, AFF.hasRelation, r)) for r in (AFF.absent, AFF.touching)],
+     r"cell push_hand_main_0 has 3 values of aff:hasRelation \(A, N, T\); give one"),
+    (lambda g: g.add((AFF.push_step_1, AFF.targetRole, AFF.primary)),
+     r"step push_step_1 has 2 values of aff:targetRole \(main, primary\); give one"),
+    (lambda g: g.add((AFF.pre_contact, AFF.offsetMetres, Literal(5.0))),
+     r"transform pre_contact has 2 values of aff:offsetMetres \(0.10, 5.0\); give one"),
     (lambda g: g.remove((AFF.topology_2, AFF.topologyNumber, None)), "topologyNumber of topology_2"),
+    (lambda g: g.set((AFF.topology_2, AFF.topologyNumber, Literal(7))),
+     "topology_2 has topologyNumber 7, but the topologies of Fig. 4 are 1, 2, 3"),
+    (lambda g: g.add((AFF.topology_2, AFF.topologyNumber, Literal(3))),
+     r"topology topology_2 has 2 values of aff:topologyNumber \(2, 3\)"),
     (lambda g: g.set((AFF.push_step_1, AFF.stepIndex, Literal("one"))), "stepIndex of push_step_1"),
     (lambda g: g.set((AFF.pre_contact, AFF.offsetMetres, Literal("far"))), "offsetMetres of pre_contact"),
+    (lambda g: g.set((AFF.pre_contact, AFF.offsetMetres, Literal(float("nan")))),
+     "offsetMetres of pre_contact must be a finite number, got nan"),
+    (lambda g: g.set((AFF.pre_contact, AFF.offsetDirection, Literal("sideways"))),
+     "transform pre_contact has offsetDirection 'sideways'; give one of object, approach, up, push"),
     (lambda g: g.remove((AFF.push_step_1, AFF.primitive, None)), "step push_step_1 names no primitive"),
     (lambda g: g.add((AFF.push, AFF.approachFrom, Literal("below"))), "push approaches from below, side"),
     (lambda g: g.set((AFF.main_default_binding, AFF.bindingKind, AFF.enumerated)), "main must be bound by selected"),

@@ -1,13 +1,14 @@
 """The scene format: JSON and Turtle forms, the RDF assertion, and a clear error for every kind of bad input."""
 
 import json
+import time
 
 import pytest
 
 from conftest import SCENES
 from reasoner.analysis import analyse
 from reasoner.errors import SceneError
-from reasoner.scene import read_scene, scene_from_dict, scene_to_dict, scene_to_graph
+from reasoner.scene import SceneObject, make_scene, read_scene, scene_from_dict, scene_to_dict, scene_to_graph
 from reasoner.vocabulary import AFF
 
 
@@ -78,7 +79,19 @@ BAD_SCENES = [
     ({"objects": [{"id": "cup"}], "touching": [["cup", "cup"]]}, "pairs an object with itself"),
     ({"objects": [{"id": "cup"}], "touching": "cup"}, "'touching' must be a list"),
     ({"objects": [{"id": "cup", "on": 3}]}, "'on' must be a string"),
-    ({"objects": [{"id": "cup"}], "clouds": "missing.npz"}, "clouds file 'missing.npz' does not exist"),
+    ({"objects": [{"id": "cup"}], "clouds": "missing.npz"}, "missing.npz: no such clouds file"),
+    ({"objects": [{"id": "cup"}], "clouds": "."}, "is a directory, not a clouds file"),
+    ({"objects": [{"id": "cup"}], "clouds": "/dev/null"}, "/dev/null: not a regular file, so not a clouds file"),
+    ({"objects": [{"id": "cup"}], "clouds": "a\0b.npz"}, "a\\x00b.npz: not a valid file name (embedded null byte)"),
+    ({"objects": [{"id": "cup"}], "clouds": "x" * 5000 + ".npz"}, "cannot be read (File name too long)"),
+    ("[" * 100000 + "]" * 100000, "not valid JSON (nested too deeply)"),
+    ('{"objects": ' + "[" * 100000 + "]" * 100000 + "}", "not valid JSON (nested too deeply)"),
+    ({"objects": [{"id": "cup"}], "touching": [[[[[[[["cup"]]]]]]]]}, "must be two object ids, got [[[[[[[...]]]]]]]"),
+    ({"name": "\ud800", "objects": [{"id": "cup"}]}, "'name' holds '\\ud800', a lone surrogate, which is not valid"),
+    ({"objects": [{"id": "cup", "label": "\udfff"}]}, "object 'cup': 'label' holds '\\udfff', a lone surrogate"),
+    ({"objects": [{"id": "cup", "comment": "bad\u0001"}]}, "'comment' holds the character '\\x01', which XML cannot"),
+    ({"comment": "a\u0000b", "objects": [{"id": "cup"}]}, "'comment' holds the character '\\x00'"),
+    ({"name": "two\nlines", "objects": [{"id": "cup"}]}, "'name' holds the character '\\n'; a name is one line"),
     ({"objects": [{"id": "cup"}], "touching": [["hand", "cup"]]}, "names 'hand', which is not an object"),
     ({"objects": [{"id": "cup", "on": "hand"}]}, "rests on 'hand', which is not an object"),
     ({"objects": [{"id": "g", "hand": True}, {"id": "cup", "on": "g"}]}, "the hand supports nothing"),
@@ -95,6 +108,7 @@ def test_bad_json_scene_gets_a_one_line_error_naming_the_problem(tmp_path, data,
 
 
 TURTLE_HEAD = """@prefix aff: <https://w3id.org/manipulation-affordances/ontology#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
 @prefix : <urn:test#> .
 """
 
@@ -108,6 +122,13 @@ BAD_TURTLE = [
     (":s1 a aff:Scene . :s2 a aff:Scene . :a a aff:SceneObject .", "describes 2 scenes"),
     (":a a aff:SceneObject . :b aff:restsOn :a .", "'b' has aff:restsOn but is not typed aff:SceneObject"),
     (":a a aff:SceneObject . [] a aff:SceneObject ; aff:restsOn :a .", "is a blank node"),
+    (":a a aff:SceneObject ; aff:objectId 'cup', 'mug' .", "object 'a' has 2 values of aff:objectId ('cup', 'mug')"),
+    (":a a aff:SceneObject ; rdfs:label 'a', 'b' .", "object 'a' has 2 values of rdfs:label ('a', 'b'); give one"),
+    (":a a aff:SceneObject . :b a aff:SceneObject . :c a aff:SceneObject ; aff:restsOn :a, :b .",
+     "object 'c' has 2 values of aff:restsOn ('a', 'b'); give one"),
+    (":s a aff:Scene ; aff:sceneName 'x', 'y' . :a a aff:SceneObject .",
+     "the scene has 2 values of aff:sceneName ('x', 'y'); give one"),
+    ("not turtle {{{", "not valid Turtle (at line 4 of <>: Bad syntax (expected directive or statement) at ^)"),
 ]
 
 
@@ -131,5 +152,47 @@ def test_missing_scene_file():
 
 
 def test_a_directory_is_no_scene_file(tmp_path):
-    with pytest.raises(SceneError, match="not a file"):
+    with pytest.raises(SceneError, match="is a directory, not a scene file"):
         read_scene(tmp_path)
+
+
+@pytest.mark.parametrize("name", ["scene.json", "scene.ttl"])
+def test_a_scene_file_with_a_byte_order_mark_is_read(tmp_path, name):
+    text = (SCENES / name.replace("scene", "scene1")).read_text(encoding="utf-8")
+    path = tmp_path / name
+    path.write_text("\ufeff" + text, encoding="utf-8")
+    assert read_scene(path) == read_scene(SCENES / name.replace("scene", "scene1"))
+
+
+def test_a_scene_path_that_is_too_long_is_a_one_line_error():
+    with pytest.raises(SceneError) as error:
+        read_scene("x" * 5000 + ".json")
+    assert "cannot be read (File name too long)" in str(error.value) and len(str(error.value)) < 300
+
+
+def test_a_tall_tower_is_read_in_linear_time_and_a_cycle_on_top_still_named(tmp_path):
+    tower = [{"id": "t0"}] + [{"id": f"t{i}", "on": f"t{i - 1}"} for i in range(1, 3000)]
+    started = time.perf_counter()
+    assert read_scene(write(tmp_path, {"objects": tower})).object("t2999").on == "t2998"
+    assert time.perf_counter() - started < 2  # a search for cycles from every object took 19 s for 2000
+    tower[0]["on"] = "t2999"
+    with pytest.raises(SceneError) as error:
+        read_scene(write(tmp_path, {"objects": tower}))
+    chain = str(error.value).split("the supports form a cycle: ")[1]
+    assert chain.split(" -> ") == ["t0"] + [f"t{i}" for i in range(2999, 0, -1)] + ["t0"]
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: read_scene(None), "the scene file must be given as a path (str or pathlib.Path), got NoneType"),
+    (lambda: read_scene({"objects": []}), "the scene file must be given as a path (str or pathlib.Path), got dict"),
+    (lambda: make_scene(5, [SceneObject("t")]), "'name' must be a string"),
+    (lambda: make_scene("s", [SceneObject("t")], None), "'touching' must be a list, got NoneType"),
+    (lambda: make_scene("s", None), "the objects must be a list, got NoneType"),
+    (lambda: make_scene("s", [{"id": "t"}]), "a scene object must be a SceneObject, got dict"),
+    (lambda: make_scene("s", [SceneObject("t"), SceneObject("c", on=["t"])]), "object 'c': 'on' must be a string"),
+    (lambda: make_scene("s", [SceneObject("t", label=5)]), "object 't': 'label' must be a string"),
+])
+def test_wrong_argument_types_are_scene_errors(call, message):
+    with pytest.raises(SceneError) as error:
+        call()
+    assert message in str(error.value) and "\n" not in str(error.value)

@@ -99,3 +99,31 @@ def test_names_reach_sparql_only_as_bound_values():
 def test_a_query_file_that_does_not_parse_is_a_query_error(tmp_path):
     with pytest.raises(QueryError, match="not a valid SPARQL query"):
         queries.run_text("SELECT ?x WHERE { ?x", scene_to_graph(read_scene(SCENES / "scene1.json")), "bad.rq")
+
+
+@pytest.mark.parametrize("text, reason", [
+    ('SELECT ?x WHERE { ?x ?p ?o FILTER(REGEX(?o, "(")) }', "missing ), unterminated subpattern"),
+    ('SELECT ?y WHERE { BIND(REPLACE("abc", "(", "x") AS ?y) }', "missing ), unterminated subpattern"),
+    ("SELECT (SUM(?o) AS ?s) WHERE { ?x ?p ?o }", "'URIRef' object has no attribute 'datatype'"),
+    ('SELECT ?y WHERE { BIND(YEAR("2020-13-45"^^<http://www.w3.org/2001/XMLSchema#date>) AS ?y) }',
+     "'Literal' object has no attribute 'year'"),
+    ("SELECT ?o FROM NAMED <urn:g> WHERE { GRAPH ?g { ?s ?p ?o } }", "You performed a query operation requiring"),
+])
+def test_an_error_while_the_rows_are_evaluated_is_a_query_error_with_rdflibs_reason(caplog, text, reason):
+    with pytest.raises(QueryError) as error:
+        queries.run_text(text, scene_to_graph(read_scene(SCENES / "scene1.json")), "q.rq")
+    assert f"q.rq: the query failed ({reason}" in str(error.value) and "\n" not in str(error.value)
+    assert not caplog.records  # nor does rdflib log a traceback for the date "2020-13-45"
+
+
+@pytest.mark.parametrize("text", [
+    "SELECT ?x WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?x ?p ?o } }",
+    "SELECT ?x WHERE { ?x ?p ?o OPTIONAL { SERVICE SILENT <http://127.0.0.1:9/sparql> { ?x ?q ?r } } }",
+    "ASK { FILTER EXISTS { SERVICE <file:///etc/passwd> { ?s ?p ?o } } }",
+])
+def test_a_query_that_calls_another_endpoint_is_refused_before_it_runs(monkeypatch, text):
+    import rdflib.plugins.sparql.evaluate as evaluate
+
+    monkeypatch.setattr(evaluate, "evalServiceQuery", lambda *_: pytest.fail("SERVICE was run"))
+    with pytest.raises(QueryError, match=r"q.rq: the query calls another endpoint \(SERVICE\)"):
+        queries.run_text(text, scene_to_graph(read_scene(SCENES / "scene1.json")), "q.rq")

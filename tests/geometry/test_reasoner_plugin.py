@@ -2,6 +2,8 @@
 permitted actions with R and p, approaching from above, or from the side for pushing."""
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -109,3 +111,17 @@ def test_no_side_approach_for_an_object_boxed_in_on_four_sides():
     directions = approach_directions(clouds, "main")
     assert best_side_approach(directions, np.array([0, 0, 1.0])) is None
     assert directions.approach is not None and directions.approach[2] > 0.9  # from above it is free
+
+
+def test_clouds_named_after_no_object_of_the_scene_are_an_error(tmp_path):
+    clouds = scene1_clouds()
+    clouds["ghost"] = clouds.pop("apple")
+    write_labelled_cloud(tmp_path / "clouds.npz", clouds)
+    scene = json.loads(SCENE.read_text())
+    scene["clouds"] = "clouds.npz"
+    (tmp_path / "scene.json").write_text(json.dumps(scene))
+    done = subprocess.run([sys.executable, "-m", "reasoner.cli", "analyze", str(tmp_path / "scene.json"), "--main",
+                           "cup"], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == (f"afford: error: {tmp_path / 'clouds.npz'}: cloud names that are no object of the scene: "
+                           "ghost (a cloud's name is its object's id)\n")
