@@ -385,7 +385,7 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
     region = (mine.low - reach, mine.high + reach)  # a neighbour's voxels that can matter lie in here
     with _single_thread():
         # Stage by stage over the neighbours rather than one neighbour at a time: the same computations in another
-        # order, but each stage's code and data stay in the processor's caches (about 7 % faster).
+        # order, but each stage's code and data stay in the processor's caches (about 5 % faster).
         candidates = [(name, *_near_voxels(points, their_low, their_high, voxel, region))
                       for name, (points, their_low, their_high) in boxes.items()
                       # Voxel means lie inside their points' bounding box (up to rounding, hence the nanometre), so
