@@ -15,6 +15,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from reasoner.errors import CloudError, OutputError
+from reasoner.inputs import input_file
 
 #: What numpy raises for a .npy or .npz file it cannot read: truncated, corrupt, holding pickled objects.
 _UNREADABLE = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
@@ -55,13 +56,8 @@ def check_names(names: np.ndarray, what: str) -> list[str]:
 
 
 def check_file(path: str | Path) -> Path:
-    """``path`` as a Path, or raise CloudError saying that there is no such file or that it is a directory."""
-    path = Path(path)
-    if path.is_dir():
-        raise CloudError(f"{path}: is a directory, not a file")
-    if not path.is_file():
-        raise CloudError(f"{path}: no such file")
-    return path
+    """``path`` as a Path, or raise CloudError saying why it is no file to read (no such file, a directory ...)."""
+    return input_file(path, "file", CloudError)
 
 
 def check_output_path(path: str | Path, what: str) -> Path:
