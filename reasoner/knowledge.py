@@ -255,6 +255,7 @@ def _number(value, what: str, source: str, whole: bool = False) -> float | int:
 def _event_chains(graph: Graph, source: str) -> dict[str, tuple[EventChainRow, ...]]:
     """Every action's event chain rows, by action IRI."""
     results = queries.run("event_chains", graph)
+    _one_value_each(results, "action", {"chain": "aff:hasEventChain"}, "action", source)
     _one_value_each(results, "row", {"firstRole": "aff:firstRole", "secondRole": "aff:secondRole"}, "row", source)
     _one_value_each(results, "cell", {"keyframe": "aff:keyframe", "symbol": "aff:hasRelation"}, "cell", source)
     cells: dict[str, dict[str, dict]] = defaultdict(dict)
@@ -350,7 +351,10 @@ def _role_bindings(graph: Graph, source: str):
     """The default binding of each role, and the bindings actions override them with (by action IRI)."""
     defaults: dict[str, RoleBinding] = {}
     overrides: dict[str, dict[str, RoleBinding]] = defaultdict(dict)
-    for result in queries.run("role_bindings", graph):
+    results = queries.run("role_bindings", graph)
+    _one_value_each(results, "binding", {"role": "aff:bindsRole", "kind": "aff:bindingKind",
+                                         "relativeTo": "aff:relativeTo"}, "binding", source)
+    for result in results:
         binding = RoleBinding(local_name(result.role), local_name(result.kind),
                               local_name(result.relativeTo) if result.relativeTo is not None else None)
         if binding.kind not in BINDING_KINDS:

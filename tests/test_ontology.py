@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from rdflib import Graph, Literal, URIRef
+from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
 
 from conftest import SCENES, build_scene
@@ -302,6 +302,11 @@ def test_a_cache_of_the_wrong_shape_is_read_afresh(tmp_path, monkeypatch, damage
     (lambda g: [g.remove((AFF.push, RDFS.subClassOf, r)) for r in list(g.objects(AFF.push, RDFS.subClassOf))
                 if g.value(r, OWL.onProperty) == AFF.permitsTopology], "push permits no topology"),
     (lambda g: g.remove((AFF.push_sec, AFF.hasRow, None)), "push: its event chain has no rows"),
+    (lambda g: [g.add(t) for t in ((AFF.push, RDFS.subClassOf, BNode("second")),
+                                   (BNode("second"), RDF.type, OWL.Restriction),
+                                   (BNode("second"), OWL.onProperty, AFF.hasEventChain),
+                                   (BNode("second"), OWL.hasValue, AFF.bore_sec))],
+     r"action push has 2 values of aff:hasEventChain \(bore_sec, push_sec\); give one"),
     (lambda g: g.set((AFF.main_default_binding, AFF.bindingKind, AFF.guessed)), "binding kind guessed"),
     (lambda g: g.remove((AFF.push_hand_main, AFF.secondRole, None)), "row push_hand_main: a row needs a firstRole"),
     (lambda g: g.remove((AFF.push_hand_main, AFF.hasCell, None)), "row push_hand_main has no cells"),
@@ -337,6 +342,8 @@ def test_a_cache_of_the_wrong_shape_is_read_afresh(tmp_path, monkeypatch, damage
                                    (AFF.other_binding, AFF.bindsRole, AFF.primary),
                                    (AFF.other_binding, AFF.bindingKind, AFF.enumerated))],
      "role primary has two different bindings"),
+    (lambda g: g.add((AFF.main_default_binding, AFF.bindingKind, AFF.enumerated)),
+     r"binding main_default_binding has 2 values of aff:bindingKind \(enumerated, selected\); give one"),
 ])
 def test_an_incomplete_action_is_named(tmp_path, edit, message):
     g = Graph()
