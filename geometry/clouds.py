@@ -7,6 +7,7 @@ A labelled scene cloud is an ``.npz`` with ``points`` (N x 3 float), ``labels`` 
 
 from __future__ import annotations
 
+import json
 import zipfile
 import zlib
 from pathlib import Path
@@ -23,8 +24,11 @@ _UNREADABLE = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
 
 def real_array(values, what: str) -> np.ndarray:
     """``values`` as a float64 array, or raise CloudError naming ``what`` unless they are integers or floats:
-    converting booleans, complex numbers, strings or records would lose or invent data."""
-    array = np.asarray(values)
+    converting booleans, complex numbers, strings or records would lose or invent data; nor are ragged lists."""
+    try:
+        array = np.asarray(values)
+    except (ValueError, TypeError):  # ragged lists, or objects numpy cannot make an array of
+        raise CloudError(f"{what}: expected an array of real numbers, got ragged or unconvertible values") from None
     if array.dtype.kind not in "iuf":
         raise CloudError(f"{what}: expected real numbers, got values of type {array.dtype}")
     return np.asarray(array, dtype=float)
@@ -44,14 +48,20 @@ def check_points(points: np.ndarray, what: str = "cloud") -> np.ndarray:
 
 def check_names(names: np.ndarray, what: str) -> list[str]:
     """``names`` (a 1-D array of strings, or of UTF-8 bytes) as a list of non-empty strings, or raise CloudError."""
+    listed = name_list(names, what)
+    if "" in listed:
+        raise CloudError(f"{what}: name {listed.index('')} is empty")
+    return listed
+
+
+def name_list(names: np.ndarray, what: str) -> list[str]:
+    """``names`` (a 1-D array of strings, or of UTF-8 bytes) as a list of strings, or raise CloudError."""
     if names.ndim != 1 or names.dtype.kind not in "US":
         raise CloudError(f"{what}: names must be a 1-D array of strings, got shape {names.shape} of {names.dtype}")
     try:
         listed = [name.decode() if isinstance(name, bytes) else name for name in names.tolist()]
     except UnicodeDecodeError:
         raise CloudError(f"{what}: a name is not UTF-8 text") from None
-    if "" in listed:
-        raise CloudError(f"{what}: name {listed.index('')} is empty")
     return listed
 
 
@@ -73,9 +83,31 @@ def check_output_path(path: str | Path, what: str) -> Path:
     return path
 
 
+def open_file(path: Path):
+    """The file at ``path`` opened to read bytes, or raise CloudError saying why it cannot be."""
+    try:
+        return check_file(path).open("rb")
+    except OSError as error:
+        raise CloudError(f"{path}: cannot be read ({error.strerror or error})") from None
+
+
+def read_json(path: str | Path, what: str):
+    """The JSON value in the file at ``path`` (UTF-8, with or without a byte order mark), or raise CloudError
+    saying why it is not ``what`` (e.g. "an open3d intrinsic JSON file")."""
+    path = check_file(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8-sig"))
+    except RecursionError:
+        raise CloudError(f"{path}: not {what} (the JSON is nested too deeply)") from None
+    except (ValueError, UnicodeDecodeError) as error:
+        raise CloudError(f"{path}: not {what} ({error})") from None
+    except OSError as error:
+        raise CloudError(f"{path}: cannot be read ({error.strerror or error})") from None
+
+
 def load_npy(path: Path) -> np.ndarray:
     """The array of the .npy file at ``path`` (no pickles), or raise CloudError saying it is not readable."""
-    with check_file(path).open("rb") as file:
+    with open_file(path) as file:
         if file.read(len(np.lib.format.MAGIC_PREFIX)) != np.lib.format.MAGIC_PREFIX:
             raise CloudError(f"{path}: not a readable .npy file (no .npy header)")
     try:
@@ -183,7 +215,7 @@ _PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort"
 def _check_ply(path: Path) -> None:
     """Raise CloudError unless the PLY file at ``path`` has vertices with x, y and z and as many rows as its header
     announces: open3d reads missing rows as zeros and a missing z as whatever memory held, and says nothing."""
-    with path.open("rb") as file:
+    with open_file(path) as file:
         form, elements = _ply_header(file, path)
         if form == "ascii":  # one row per line (the PLY format)
             found = sum(1 for line in file if line.strip())

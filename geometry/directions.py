@@ -307,7 +307,21 @@ def neighbour_directions(name: str, main: Voxels, other: Voxels, *, k: int = DEF
         distances, nearest = other.tree.query(main.points)
     if back is None:
         back, _ = main.tree.query(other.points)
-    return _clustered(_contact(name, main, other, voxel, distances, nearest, back, whole), k, seed)
+    return _clustered(_contact(main, _Searched(name, other, whole, distances, nearest, back), voxel), k, seed)
+
+
+@dataclass(frozen=True, eq=False)
+class _Searched:
+    """A neighbour within the radius with its searches done: its ``voxels`` (``whole`` as in
+    :class:`NeighbourDirections`), and ``distances``, ``nearest`` and ``back`` as :func:`neighbour_directions`
+    takes them."""
+
+    name: str
+    voxels: Voxels
+    whole: Callable[[], Voxels] | None
+    distances: np.ndarray
+    nearest: np.ndarray
+    back: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,10 +337,10 @@ class _Contact:
     whole: Callable[[], Voxels] | None
 
 
-def _contact(name: str, main: Voxels, other: Voxels, voxel: float, distances: np.ndarray, nearest: np.ndarray,
-             back: np.ndarray, whole: Callable[[], Voxels] | None) -> _Contact:
-    """Steps 2 to 4 of the module docstring for the neighbour ``other``, its searches done (see
-    :func:`neighbour_directions`)."""
+def _contact(main: Voxels, searched: _Searched, voxel: float) -> _Contact:
+    """Steps 2 to 4 of the module docstring for one neighbour of ``main``, its searches done."""
+    name, other, whole = searched.name, searched.voxels, searched.whole
+    distances, nearest, back = searched.distances, searched.nearest, searched.back
     their_near = np.flatnonzero(back < _near_cut(back, voxel, NEAR_BINS))  # the selection of near_side(back)
     near = near_side(distances, voxel, measure=partial(_measured, whole or other, main.points))
     index = near.selected
@@ -400,9 +414,8 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
             closest = float(distances.min())
             if closest <= radius:
                 back, _ = _nearest(mine, theirs.points, closest + voxel, depth, voxel)  # a voxel to spare for rounding
-                searched.append((name, theirs, whole, distances, nearest, back))
-        contacts = [_contact(name, mine, theirs, voxel, distances, nearest, back, whole)
-                    for name, theirs, whole, distances, nearest, back in searched]
+                searched.append(_Searched(name, theirs, whole, distances, nearest, back))
+        contacts = [_contact(mine, neighbour, voxel) for neighbour in searched]
         neighbours = [_clustered(contact, k, seed) for contact in contacts]
         sphere = _sphere(samples)
         axes = _all_axes(neighbours)

@@ -84,7 +84,8 @@ def ground_primitives(primitives: Iterable[Any], clouds: Mapping[str, np.ndarray
         if target is None:
             raise CloudError("a move primitive names no object to move relative to")
         if target not in clouds:
-            raise CloudError(f"move({target}, ...): {target} has no point cloud")
+            raise CloudError(f"move({target}, ...): {target} has no point cloud (the clouds are named "
+                             f"{', '.join(sorted(clouds)) or 'nothing'}; a cloud's name is its object's id)")
         if target not in found:
             found[target] = approach_directions(clouds, target, radius=radius, voxel=voxel, k=k, seed=seed,
                                                 preferred=preferred)

@@ -26,9 +26,9 @@ def register(subparsers) -> None:
         "perceive", help="segment a point cloud or depth image into a scene (LCCP, touching and support)",
         description="Segment a PLY/PCD cloud, a labelled .npz or a depth image with LCCP and write the scene graph.")
     parser.add_argument("input", help="a .ply or .pcd cloud, a labelled .npz, or a depth image (.png, 16 bit)")
-    parser.add_argument("--camera-pose", help="camera-to-world 4 x 4 matrix: a .npy/.txt file or 16 numbers "
-                                              "(row-major); cloud files are then in the world frame, and so is the "
-                                              "output")
+    parser.add_argument("--camera-pose", help="camera-to-world 4 x 4 matrix, row-major: 16 numbers, or a .npy/.txt "
+                                              "file of 16 numbers in any shape (4 x 4, 1 x 16 ...); cloud files are "
+                                              "then in the world frame, and so is the output")
     parser.add_argument("--labels", help="label source: a labelled .npz, an .npy or a label image (one integer "
                                          "per point or pixel, negative for unknown)")
     parser.add_argument("--label-names", help="JSON mapping from label to name, e.g. {\"3\": \"cup\"}")
@@ -48,8 +48,8 @@ def register(subparsers) -> None:
 
 
 def read_pose(text: str | None) -> np.ndarray | None:
-    """A camera pose: a 4 x 4 matrix in a .npy or text file, or 16 numbers separated by spaces or commas (row-major).
-    A single word is a file name."""
+    """A camera pose: 16 numbers separated by spaces or commas, or in a .npy or text file in any shape (4 x 4,
+    1 x 16 ...), read row-major as a 4 x 4 matrix. A single word is a file name."""
     if text is None:
         return None
     words = text.replace(",", " ").split()
@@ -65,7 +65,8 @@ def read_pose(text: str | None) -> np.ndarray | None:
 
 
 def _read_pose_file(path: Path) -> np.ndarray:
-    """The 4 x 4 matrix in the .npy or text file at ``path``, or raise CloudError saying why there is none."""
+    """The 16 numbers of the .npy or text file at ``path`` as a 4 x 4 matrix (row-major), or raise CloudError saying
+    why there is none."""
     from geometry.clouds import check_file, load_npy
 
     if check_file(path).suffix.lower() == ".npy":
@@ -77,9 +78,9 @@ def _read_pose_file(path: Path) -> np.ndarray:
                 pose = np.loadtxt(path, ndmin=2)
         except (OSError, ValueError) as error:
             raise CloudError(f"{path}: not a text file of numbers ({error})") from None
-    if pose.shape != (4, 4):
-        raise CloudError(f"{path}: expected a 4 x 4 matrix, got shape {pose.shape}")
-    return pose
+    if pose.size != 16:
+        raise CloudError(f"{path}: expected 16 numbers (a 4 x 4 matrix), got shape {pose.shape}")
+    return pose.reshape(4, 4)
 
 
 def run(args: argparse.Namespace) -> int:

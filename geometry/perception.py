@@ -23,7 +23,6 @@ every object.
 
 from __future__ import annotations
 
-import json
 import re
 import time
 from dataclasses import dataclass, field
@@ -32,8 +31,8 @@ from typing import Mapping
 
 import numpy as np
 
-from geometry.clouds import (CLOUD_SUFFIXES, check_file, check_names, load_npy, load_npz, quiet_open3d,
-                             read_cloud_file, real_array)
+from geometry.clouds import (CLOUD_SUFFIXES, check_file, load_npy, load_npz, name_list, quiet_open3d,
+                             read_cloud_file, read_json, real_array)
 from geometry.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.lccp import LCCPParams, convex_connections, lccp
 from geometry.plane import DEFAULT_ITERATIONS, Plane, fit_plane
@@ -153,8 +152,6 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
         if len(labels) != len(points) or not np.issubdtype(labels.dtype, np.integer):
             raise CloudError(f"labels: expected one integer per point ({len(points)}), got {labels.shape} "
                              f"of {labels.dtype}")
-    if label_names:
-        check_label_names(label_names, "label names")
 
     start = time.perf_counter()
     sv_params = params.supervoxels
@@ -245,7 +242,8 @@ def _names(groups: list[np.ndarray], labels: np.ndarray | None,
             continue
         values, counts = np.unique(known, return_counts=True)
         value = int(values[np.argmax(counts)])
-        label = str(label_names[value]) if label_names and value in label_names else f"label_{value}"
+        named = bool(label_names) and value in label_names
+        label = _label_name(value, label_names[value]) if named else f"label_{value}"
         names.append(label)
         ids.append(_identifier(label))
     seen: dict[str, int] = {}
@@ -256,17 +254,17 @@ def _names(groups: list[np.ndarray], labels: np.ndarray | None,
     return ids, names
 
 
-def check_label_names(label_names: Mapping[int, object], what: str) -> None:
-    """Raise CloudError (naming ``what``) unless every name of ``label_names`` is a non-empty string that does not make
-    an object the id the reasoner keeps for the robot's hand."""
+def _label_name(label: int, name: object) -> str:
+    """``name``, the name of ``label`` that names a segment, or CloudError unless it is a non-empty string that does
+    not make the object the id the reasoner keeps for the robot's hand (names of unused labels are never checked)."""
     from reasoner.scene import HAND_ID  # imported here: the reasoner's scene module needs rdflib
 
-    for label, name in label_names.items():
-        if not isinstance(name, str) or not name:
-            raise CloudError(f"{what}: the name of label {label} must be a non-empty string, got {name!r}")
-        if _identifier(name) == HAND_ID:
-            raise CloudError(f"{what}: label {label} is named {name!r}, but object id {HAND_ID!r} is kept for the "
-                             "robot's hand; rename it")
+    if not isinstance(name, str) or not name:
+        raise CloudError(f"label names: the name of label {label} must be a non-empty string, got {name!r}")
+    if _identifier(name) == HAND_ID:
+        raise CloudError(f"label names: label {label} is named {name!r}, but object id {HAND_ID!r} is kept for the "
+                         "robot's hand; rename it")
+    return name
 
 
 def _identifier(label: str) -> str:
@@ -391,10 +389,7 @@ def _read_intrinsics(path: Path):
     missing or malformed as fx = fy = 1, cx = cy = 0 and says nothing."""
     import open3d as o3d
 
-    try:
-        fields = json.loads(path.read_text())
-    except (OSError, ValueError) as error:
-        raise CloudError(f"{path}: not an open3d intrinsic JSON file ({error})") from None
+    fields = read_json(path, "an open3d intrinsic JSON file")
     if not isinstance(fields, dict):
         raise CloudError(f"{path}: not an open3d intrinsic JSON file (no object of width, height, intrinsic_matrix)")
     width, height, matrix = fields.get("width"), fields.get("height"), fields.get("intrinsic_matrix")
@@ -425,7 +420,7 @@ def read_label_source(path: str | Path, count: int, names_path: str | Path | Non
         arrays = load_npz(path, ("labels",), ("names",))
         labels = arrays["labels"]
         if "names" in arrays:
-            names = dict(enumerate(check_names(arrays["names"], str(path))))
+            names = dict(enumerate(name_list(arrays["names"], str(path))))
     elif suffix == ".npy":
         labels = load_npy(path)
     elif suffix in DEPTH_SUFFIXES:
@@ -438,18 +433,19 @@ def read_label_source(path: str | Path, count: int, names_path: str | Path | Non
         raise CloudError(f"{path}: label {labels.max()} is too large (labels must fit a 64-bit integer)")
     if names_path is not None:
         names = _read_label_names(check_file(names_path))
-    if names:
-        check_label_names(names, str(names_path or path))
     return labels.reshape(-1).astype(np.int64), names
 
 
 def _read_label_names(path: Path) -> dict[int, object]:
-    """The JSON mapping {"label": "name"} at ``path`` as {label: name}; the caller checks the names."""
+    """The JSON mapping {"label": "name"} at ``path`` as {label: name}; ``perceive`` checks the names it uses."""
+    what = "a JSON mapping from label to name"
+    mapping = read_json(path, what)
+    if not isinstance(mapping, dict):
+        raise CloudError(f"{path}: not {what} (a JSON {type(mapping).__name__}, not an object)")
     try:
-        mapping = json.loads(path.read_text())
         return {int(key): value for key, value in mapping.items()}
-    except (OSError, ValueError, AttributeError) as error:
-        raise CloudError(f"{path}: not a JSON mapping from label to name ({error})") from None
+    except ValueError as error:
+        raise CloudError(f"{path}: not {what} ({error})") from None
 
 
 def perceive_file(path: str | Path, camera_pose=None, labels: str | Path | None = None,

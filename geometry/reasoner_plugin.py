@@ -11,16 +11,12 @@ from reasoner.errors import CloudError
 from reasoner.grounding import GroundedEntry, GroundedStep, GroundingRequest
 
 
-def ground(clouds: str, requests: Sequence[GroundingRequest], objects: Sequence[str]) -> list[GroundedEntry]:
+def ground(clouds: str, requests: Sequence[GroundingRequest]) -> list[GroundedEntry]:
     """Ground each request's primitives (reasoner BoundPrimitive values) in the labelled cloud at ``clouds``, the
     hand coming from where the request says; the directions around an object are computed once for all requests.
-    A request that cannot be grounded (an object without a cloud, no free direction) gets the reason instead; a
-    cloud named after no object of the scene (``objects``, its ids) is a CloudError."""
+    A request that cannot be grounded (an object without a cloud, no free direction) gets the reason instead. Every
+    cloud is an obstacle, also one whose name is no object of the scene graph (an object the graph leaves out)."""
     scene_clouds = read_labelled_cloud(clouds)
-    strangers = sorted(set(scene_clouds) - set(objects))
-    if strangers:
-        raise CloudError(f"{clouds}: cloud names that are no object of the scene: {', '.join(strangers)} (a cloud's "
-                         "name is its object's id)")
     directions: dict = {}  # object id -> its Directions, shared by all entries
     results = []
     for request in requests:

@@ -221,7 +221,8 @@ def local_planes(points: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.nd
     if count < 3:
         return np.tile([0.0, 0.0, 1.0], (len(points), 1)), np.zeros((len(points), 3))
     # Centred first: open3d sums squares in one pass, which loses every digit of a covariance far from the origin
-    # (a scene a kilometre away gives random normals); differences, and so the fits, do not change.
+    # (a scene a kilometre away gives random normals); differences, and so the fits, do not change. Column by
+    # column, as in _corners.
     centre = np.array([points[:, axis].mean() for axis in range(3)])
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points - centre))
     search = o3d.geometry.KDTreeSearchParamKNN(count)

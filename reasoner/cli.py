@@ -15,6 +15,8 @@ from .errors import AffordanceError, OutputError, QueryError
 from .inputs import input_file, shown
 
 EXIT_BAD_INPUT = 2
+#: The options that send a command's results to a file instead of standard output (export's -o, perceive's --out).
+RESULT_FILES = ("output", "out")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
         _add_plugin_commands(sub)
     args = parser.parse_args(argv)
     try:
-        if sys.stdout is None and not getattr(args, "output", None):  # started with standard output closed (>&-)
+        if sys.stdout is None and not any(getattr(args, option, None) for option in RESULT_FILES):  # run with >&-
             raise OutputError("standard output is closed, and the results are printed there")
         code = args.run(args)
         if sys.stdout is not None:

@@ -3,12 +3,11 @@ of permitted actions with a rotation R and a translation p computed from the sce
 
 A grounder is a function registered under the entry-point group ``afford.grounders``::
 
-    ground(clouds: str, requests: Sequence[GroundingRequest], objects: Sequence[str]) -> list[GroundedEntry]
+    ground(clouds: str, requests: Sequence[GroundingRequest]) -> list[GroundedEntry]
 
 ``clouds`` is the path of the scene's labelled ``.npz`` cloud (its names are object ids), each request the
-primitives of one permitted action and where its hand comes from, ``objects`` the scene's object ids; it returns
-one GroundedEntry per request, in order, and raises CloudError for clouds that cannot be used (a name that is no
-object of the scene among them). The reasoner never imports the geometry itself: ``geometry/`` registers
+primitives of one permitted action and where its hand comes from; it returns one GroundedEntry per request, in
+order, and raises CloudError for clouds that cannot be used. The reasoner never imports the geometry itself: ``geometry/`` registers
 ``geometry.reasoner_plugin:ground``.
 """
 
@@ -94,6 +93,6 @@ def ground_analysis(kb, scene, analysis) -> tuple[list[GroundedEntry | None], st
     requests = [GroundingRequest(analysis.actions[i].action, kb.action(analysis.actions[i].action).approach,
                                  analysis.actions[i].primitives) for i in permitted]
     grounded = list(nothing)
-    for index, grounding in zip(permitted, grounder(scene.clouds, requests, scene.ids)):
+    for index, grounding in zip(permitted, grounder(scene.clouds, requests)):
         grounded[index] = grounding
     return grounded, None

@@ -22,7 +22,7 @@ from .grounding import APPROACHES, OFFSET_DIRECTIONS
 from .inputs import input_file, quiet_rdflib, refuse_entities, shown
 from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform
 from .rules import BINDING_KINDS, RELATIVE_KINDS
-from .vocabulary import NAME_PATTERN, NAME_RULE, local_name
+from .vocabulary import local_name
 
 DEFAULT_ONTOLOGY = queries.PROJECT_ROOT / "ontology" / "manipulation.owl"
 
@@ -201,7 +201,7 @@ def read_actions(graph: Graph, source: str) -> tuple[ActionDefinition, ...]:
 
 def _actions(graph: Graph, source: str) -> dict[str, list]:
     """The rows of queries/actions.rq by action IRI. The action's id is the IRI's last part: raise OntologyError
-    when that is no valid id, or another action's id too."""
+    when that is empty, or another action's id too."""
     found: dict[str, list] = defaultdict(list)
     for result in queries.run("actions", graph):
         if not isinstance(result.action, URIRef):
@@ -210,9 +210,9 @@ def _actions(graph: Graph, source: str) -> dict[str, list]:
     named: dict[str, str] = {}
     for iri in found:
         action_id = local_name(iri)
-        if not NAME_PATTERN.match(action_id):
-            raise OntologyError(f"{source}: action <{iri}> has the id {action_id!r} (its IRI's last part), which is "
-                                f"not a valid action id ({NAME_RULE})")
+        if not action_id:  # any other IRI's last part will do: _check_iris has refused what no IRI may hold
+            raise OntologyError(f"{source}: action <{iri}> has an empty id (its IRI ends in '/' or '#'); give the "
+                                "action class a name")
         if action_id in named:
             raise OntologyError(f"{source}: two actions have the id {action_id}: <{named[action_id]}> and <{iri}>; "
                                 "give them different names")

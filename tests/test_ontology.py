@@ -240,10 +240,19 @@ def copy_of_push(g, iri):
         g.add((URIRef(iri), p, o))
 
 
+@pytest.mark.parametrize("name", ["schütteln", "1push", "push-2.0"])
+def test_an_action_named_in_any_script_or_starting_with_a_digit_is_read(tmp_path, name):
+    g = Graph()
+    g.parse(DEFAULT_ONTOLOGY, format="xml")
+    copy_of_push(g, "https://example.org/actions#" + name)
+    path = tmp_path / "named.owl"
+    g.serialize(path, format="xml")
+    assert name in [action.id for action in load_knowledge_base(path, cache=False).actions]
+
+
 @pytest.mark.parametrize("iri, message", [
     (ONTOLOGY_IRI + '#we"ird <act> #1', "is not a valid IRI (it holds '\"')"),
-    ("https://example.org/actions/push/", "has the id '' (its IRI's last part), which is not a valid action id"),
-    ("https://example.org/actions#1push", "has the id '1push'"),
+    ("https://example.org/actions/push/", "has an empty id (its IRI ends in '/' or '#')"),
     ("https://example.org/other#push", "two actions have the id push: <https://example.org/other#push> and <"
                                        + ONTOLOGY_IRI + "#push>"),
 ])

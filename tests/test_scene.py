@@ -140,6 +140,25 @@ def test_bad_turtle_scene_gets_a_one_line_error(tmp_path, text, message):
     assert "\n" not in str(error.value)
 
 
+@pytest.mark.parametrize("facts, label", [
+    ("rdfs:label 'Tasse'@de, 'cup'@en", "cup"),
+    ("rdfs:label 'Tasse'@de, 'tasse'@fr", "Tasse"),
+    ("rdfs:label 'mug'@en, 'the cup'", "the cup"),
+    ("rdfs:label 'cup', 'cup'^^<http://www.w3.org/2001/XMLSchema#string>", "cup"),
+])
+def test_a_turtle_label_in_several_languages_is_read_in_one(tmp_path, facts, label):
+    scene = read_scene(write(tmp_path, TURTLE_HEAD + f":table a aff:SceneObject . :cup a aff:SceneObject ; {facts} ; "
+                             "aff:restsOn :table .", "scene.ttl"))
+    assert scene.object("cup").label == label
+
+
+def test_a_turtle_object_id_given_plain_and_as_xsd_string_is_one_id(tmp_path):
+    scene = read_scene(write(tmp_path, TURTLE_HEAD + ":table a aff:SceneObject . :c a aff:SceneObject ; "
+                             "aff:objectId 'cup', 'cup'^^<http://www.w3.org/2001/XMLSchema#string> ; "
+                             "aff:restsOn :table .", "scene.ttl"))
+    assert scene.object("cup").on == "table"
+
+
 def test_turtle_object_id_defaults_to_the_iri(tmp_path):
     scene = read_scene(write(tmp_path, TURTLE_HEAD + ":table a aff:SceneObject . :cup a aff:SceneObject ; "
                              "aff:restsOn :table .", "scene.ttl"))

@@ -1,6 +1,7 @@
 """The SPARQL queries: standard SPARQL 1.1 that a second, independent engine (Oxigraph) answers alike, user
 queries over the inferred affordances, and names that reach SPARQL only as bound values."""
 
+import re
 from collections import Counter
 from decimal import Decimal
 
@@ -104,7 +105,8 @@ def test_a_query_file_that_does_not_parse_is_a_query_error(tmp_path):
 @pytest.mark.parametrize("text, reason", [
     ('SELECT ?x WHERE { ?x ?p ?o FILTER(REGEX(?o, "(")) }', "missing ), unterminated subpattern"),
     ('SELECT ?y WHERE { BIND(REPLACE("abc", "(", "x") AS ?y) }', "missing ), unterminated subpattern"),
-    ("SELECT (SUM(?o) AS ?s) WHERE { ?x ?p ?o }", "'URIRef' object has no attribute 'datatype'"),
+    # SUM meets an IRI or a string first, as the graph's order has it, and rdflib's reason says which
+    ("SELECT (SUM(?o) AS ?s) WHERE { ?x ?p ?o }", "(has no attribute 'datatype'|does not have a numeric datatype)"),
     ('SELECT ?y WHERE { BIND(YEAR("2020-13-45"^^<http://www.w3.org/2001/XMLSchema#date>) AS ?y) }',
      "'Literal' object has no attribute 'year'"),
     ("SELECT ?o FROM NAMED <urn:g> WHERE { GRAPH ?g { ?s ?p ?o } }", "You performed a query operation requiring"),
@@ -112,7 +114,8 @@ def test_a_query_file_that_does_not_parse_is_a_query_error(tmp_path):
 def test_an_error_while_the_rows_are_evaluated_is_a_query_error_with_rdflibs_reason(caplog, text, reason):
     with pytest.raises(QueryError) as error:
         queries.run_text(text, scene_to_graph(read_scene(SCENES / "scene1.json")), "q.rq")
-    assert f"q.rq: the query failed ({reason}" in str(error.value) and "\n" not in str(error.value)
+    pattern = ".*" + reason if reason.startswith("(") else re.escape(reason)  # a group: one of several reasons
+    assert re.match(r"q\.rq: the query failed \(" + pattern, str(error.value)) and "\n" not in str(error.value)
     assert not caplog.records  # nor does rdflib log a traceback for the date "2020-13-45"
 
 

@@ -2,11 +2,13 @@
 one-line CloudErrors."""
 
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from geometry.clouds import check_points, load_npz, read_labelled_cloud, read_object_cloud, write_labelled_cloud
+from geometry.clouds import (check_points, load_npy, load_npz, read_labelled_cloud, read_object_cloud,
+                             write_labelled_cloud)
 from reasoner.errors import CloudError
 
 POINTS = np.random.default_rng(0).uniform(-0.1, 0.1, (40, 3))
@@ -128,3 +130,20 @@ def test_a_file_that_is_no_ply_is_refused(tmp_path):
     (tmp_path / "text.ply").write_text("hello\n")
     with pytest.raises(CloudError, match="text.ply: not a readable PLY file [(]no PLY header[)]"):
         read_object_cloud(tmp_path / "text.ply")
+
+
+@pytest.mark.parametrize("name, read", [("cloud.npy", load_npy), ("cloud.ply", read_object_cloud)])
+def test_a_file_that_cannot_be_opened_is_a_cloud_error(tmp_path, monkeypatch, name, read):
+    path = tmp_path / name
+    path.write_bytes(b"ply\n")  # running as root, chmod would not stop the read: make opening fail instead
+
+    opened = Path.open
+
+    def refuse(self, *args, **kwargs):
+        if self == path:
+            raise PermissionError(13, "Permission denied", str(self))
+        return opened(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "open", refuse)
+    with pytest.raises(CloudError, match=f"{name}: cannot be read .Permission denied.$"):
+        read(path)

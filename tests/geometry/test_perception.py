@@ -265,10 +265,19 @@ def test_npz_colours_must_be_one_0_to_255_triple_per_point(tmp_path, colors, mes
         read_observation(tmp_path / "cloud.npz")
 
 
-def test_a_label_named_hand_is_refused_before_any_work():
-    points = np.zeros((10, 3))  # no table here: the pipeline would fail later for another reason
-    with pytest.raises(CloudError, match="object id 'hand' is kept for the robot's hand"):
-        perceive(points, labels=np.zeros(10, dtype=int), label_names={0: "hand"})
+@pytest.mark.parametrize("points, pose, what", [
+    ([[0, 0, 0], [1, 2]], None, "perceive"),
+    (np.zeros((10, 3)), [[1, 0], [0]], "camera pose"),
+])
+def test_ragged_points_and_poses_are_cloud_errors(points, pose, what):
+    with pytest.raises(CloudError, match=f"^{what}: expected an array of real numbers, got ragged"):
+        perceive(points, camera_pose=pose)
+
+
+def test_deeply_nested_intrinsics_are_one_cloud_error(tmp_path, depth_files):
+    (tmp_path / "camera.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(CloudError, match="camera.json: not an open3d intrinsic JSON file .the JSON is nested too deep"):
+        read_observation(depth_files[1] / "depth.png", intrinsics=tmp_path / "camera.json")
 
 
 def test_a_very_wide_cloud_is_too_wide_for_voxels():

@@ -2,13 +2,16 @@
 
 import argparse
 import json
+import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from geometry.clouds import read_labelled_cloud
 from geometry.perceive_cli import read_pose, register
-from geometry.perception import read_label_source, read_observation
+from geometry.perception import perceive, read_label_source, read_observation
 from geometry.synthetic import known_scenes, render, write_cloud, write_depth_image
 from reasoner.errors import CloudError, OutputError
 
@@ -83,20 +86,21 @@ def no_work(monkeypatch):
     monkeypatch.setattr("geometry.perception.perceive_file", fail)
 
 
-@pytest.mark.parametrize("inputs, out, plot", [
-    (["victim.ply"], "victim.ply", None),
-    (["lab.npz"], "lab.json", None),
-    (["cloud.ply", "--labels", "lab.npz"], "lab.json", None),
-    (["cloud.ply"], "same.npz", None),
-    (["depth.png"], None, "depth.png"),
-    (["cloud.ply"], "scene.png", "scene.png"),
+@pytest.mark.parametrize("inputs, out, plot, message", [
+    (["victim.ply"], "victim.ply", None, "victim.ply: --out would overwrite the input victim.ply"),
+    (["lab.npz"], "lab.json", None, "lab.npz: the clouds of --out would overwrite the input lab.npz"),
+    (["cloud.ply", "--labels", "lab.npz"], "lab.json", None,
+     "lab.npz: the clouds of --out would overwrite the input lab.npz"),
+    (["cloud.ply"], "same.npz", None, "same.npz: --out names the scene JSON, whose clouds go to the .npz"),
+    (["depth.png"], None, "depth.png", "depth.png: --plot would overwrite the input depth.png"),
+    (["cloud.ply"], "scene.png", "scene.png", "scene.png: --plot would overwrite --out"),
 ])
-def test_outputs_never_overwrite_an_input_or_each_other(tmp_path, monkeypatch, no_work, inputs, out, plot):
+def test_outputs_never_overwrite_an_input_or_each_other(tmp_path, monkeypatch, no_work, inputs, out, plot, message):
     monkeypatch.chdir(tmp_path)
     for name in ("victim.ply", "lab.npz", "cloud.ply", "depth.png", "same.npz"):
         (tmp_path / name).write_bytes(b"input " + name.encode())
     argv = ["perceive", *inputs] + (["--out", out] if out else []) + (["--plot", plot] if plot else [])
-    with pytest.raises(OutputError, match="would overwrite|--out names the scene JSON"):
+    with pytest.raises(OutputError, match=f"^{re.escape(message)}"):
         args = _parse(argv)
         args.run(args)
     for name in ("victim.ply", "lab.npz", "cloud.ply", "depth.png", "same.npz"):
@@ -128,13 +132,19 @@ def test_a_pose_written_to_4_decimals_is_a_rigid_transform(tmp_path, frame):
     assert np.allclose(observation.points, frame.points_camera()[::97], atol=1e-3, equal_nan=True)
 
 
-def test_a_pose_file_must_hold_a_4_by_4_matrix_and_only_the_command_line_gives_16_numbers(tmp_path, frame):
-    np.save(tmp_path / "flat.npy", frame.camera.pose.reshape(-1))
-    np.savetxt(tmp_path / "wide.txt", frame.camera.pose.reshape(2, 8))
-    for path, shape in ((tmp_path / "flat.npy", r"\(16,\)"), (tmp_path / "wide.txt", r"\(2, 8\)")):
-        with pytest.raises(CloudError, match=f"expected a 4 x 4 matrix, got shape {shape}"):
-            read_pose(str(path))
-    assert np.array_equal(read_pose(" ".join(map(str, frame.camera.pose.reshape(-1)))), frame.camera.pose)
+def test_a_pose_file_of_16_numbers_in_any_shape_is_read_row_major_and_other_counts_are_refused(tmp_path, frame):
+    pose = frame.camera.pose
+    np.save(tmp_path / "flat.npy", pose.reshape(-1))
+    np.savetxt(tmp_path / "row.txt", pose.reshape(1, -1))
+    np.savetxt(tmp_path / "wide.txt", pose.reshape(2, 8))
+    for name in ("flat.npy", "row.txt", "wide.txt"):
+        assert np.array_equal(read_pose(str(tmp_path / name)), pose)
+    np.save(tmp_path / "short.npy", pose.reshape(-1)[:15])
+    np.savetxt(tmp_path / "tall.txt", np.vstack([pose, pose]))
+    for name, shape in (("short.npy", r"\(15,\)"), ("tall.txt", r"\(8, 4\)")):
+        with pytest.raises(CloudError, match=f"expected 16 numbers \\(a 4 x 4 matrix\\), got shape {shape}"):
+            read_pose(str(tmp_path / name))
+    assert np.array_equal(read_pose(" ".join(map(str, pose.reshape(-1)))), pose)
 
 
 @pytest.mark.parametrize("text, message", [
@@ -148,16 +158,47 @@ def test_a_pose_that_is_no_file_nor_16_numbers_says_why(tmp_path, monkeypatch, t
         read_pose(text)
 
 
-@pytest.mark.parametrize("names, message", [
-    ({"0": None}, "the name of label 0 must be a non-empty string, got None"),
-    ({"1": [1, 2]}, "the name of label 1 must be a non-empty string"),
-    ({"1": {"a": 1}}, "the name of label 1 must be a non-empty string"),
-    ({"2": ""}, "the name of label 2 must be a non-empty string, got ''"),
-    ({"1": "hand"}, "label 1 is named 'hand', but object id 'hand' is kept for the robot's hand"),
+@pytest.mark.parametrize("name, message", [
+    (None, "the name of label 1 must be a non-empty string, got None"),
+    ([1, 2], "the name of label 1 must be a non-empty string"),
+    ({"a": 1}, "the name of label 1 must be a non-empty string"),
+    ("", "the name of label 1 must be a non-empty string, got ''"),
+    ("hand", "label 1 is named 'hand', but object id 'hand' is kept for the robot's hand"),
 ])
-def test_label_names_must_be_non_empty_strings_and_not_the_hand(tmp_path, names, message):
+def test_label_names_must_be_non_empty_strings_and_not_the_hand(tmp_path, frame, name, message):
+    np.save(tmp_path / "labels.npy", frame.labels.reshape(-1))
+    names = {str(i): value for i, value in enumerate(frame.names)}
+    (tmp_path / "unused.json").write_text(json.dumps({**names, "99": name}))  # an object out of view: no segment
+    (tmp_path / "used.json").write_text(json.dumps({**names, "1": name}))
+    points = frame.points_camera()
+    labels, unused = read_label_source(tmp_path / "labels.npy", len(points), tmp_path / "unused.json")
+    assert {entry["id"] for entry in perceive(points, labels=labels, label_names=unused).scene["objects"]} \
+        == {"table", "base", "top"}
+    labels, used = read_label_source(tmp_path / "labels.npy", len(points), tmp_path / "used.json")
+    with pytest.raises(CloudError, match=f"^label names: {message}"):
+        perceive(points, labels=labels, label_names=used)
+
+
+def test_an_unused_empty_name_of_a_labelled_npz_is_kept_for_perceive_to_ignore(tmp_path):
+    np.savez(tmp_path / "labels.npz", labels=np.array([0, 1, 1]), names=np.array(["table", "cup", ""]))
+    assert read_label_source(tmp_path / "labels.npz", 3)[1] == {0: "table", 1: "cup", 2: ""}
+
+
+def test_deeply_nested_label_names_are_one_cloud_error(tmp_path):
     np.save(tmp_path / "labels.npy", np.arange(3))
-    (tmp_path / "names.json").write_text(json.dumps(names))
+    (tmp_path / "names.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(CloudError, match="names.json: not a JSON mapping from label to name .the JSON is nested too deeply"):
+        read_label_source(tmp_path / "labels.npy", 3, tmp_path / "names.json")
+
+
+@pytest.mark.parametrize("text, message", [
+    ('["cup"]', r"not a JSON mapping from label to name \(a JSON list, not an object\)"),
+    ('{"cup": "cup"}', "not a JSON mapping from label to name"),
+    ("{", "not a JSON mapping from label to name"),
+])
+def test_label_names_that_are_no_mapping_from_label_to_name_say_so(tmp_path, text, message):
+    np.save(tmp_path / "labels.npy", np.arange(3))
+    (tmp_path / "names.json").write_text(text)
     with pytest.raises(CloudError, match=message):
         read_label_source(tmp_path / "labels.npy", 3, tmp_path / "names.json")
 
@@ -181,3 +222,14 @@ def test_an_unreadable_npz_input_or_label_source_is_one_cloud_error(tmp_path, gi
     with pytest.raises(CloudError, match="empty.npz: not a readable .npz file"):
         args = _parse([*argv, str(tmp_path / "empty.npz")])
         args.run(args)
+
+
+def test_perceive_with_out_runs_with_standard_output_closed(tmp_path, frame):
+    write_depth_image(frame, tmp_path / "depth.png", tmp_path / "camera.json")
+    np.save(tmp_path / "pose.npy", frame.camera.pose)
+    command = [sys.executable, "-m", "reasoner.cli", "perceive", str(tmp_path / "depth.png"), "--intrinsics",
+               str(tmp_path / "camera.json"), "--camera-pose", str(tmp_path / "pose.npy"), "--out",
+               str(tmp_path / "scene.json")]
+    done = subprocess.run(["sh", "-c", 'exec "$0" "$@" >&-', *command], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "scene.json").read_text())["clouds"] == "scene.npz"

@@ -113,7 +113,7 @@ def test_no_side_approach_for_an_object_boxed_in_on_four_sides():
     assert directions.approach is not None and directions.approach[2] > 0.9  # from above it is free
 
 
-def test_clouds_named_after_no_object_of_the_scene_are_an_error(tmp_path):
+def test_an_object_whose_cloud_has_another_name_is_ungrounded_with_the_clouds_names_said(tmp_path):
     clouds = scene1_clouds()
     clouds["ghost"] = clouds.pop("apple")
     write_labelled_cloud(tmp_path / "clouds.npz", clouds)
@@ -121,7 +121,8 @@ def test_clouds_named_after_no_object_of_the_scene_are_an_error(tmp_path):
     scene["clouds"] = "clouds.npz"
     (tmp_path / "scene.json").write_text(json.dumps(scene))
     done = subprocess.run([sys.executable, "-m", "reasoner.cli", "analyze", str(tmp_path / "scene.json"), "--main",
-                           "cup"], capture_output=True, text=True, cwd=ROOT)
-    assert done.returncode == 2 and done.stdout == ""
-    assert done.stderr == (f"afford: error: {tmp_path / 'clouds.npz'}: cloud names that are no object of the scene: "
-                           "ghost (a cloud's name is its object's id)\n")
+                           "apple", "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    errors = {entry["grounding_error"] for entry in json.loads(done.stdout)["actions"] if "grounding_error" in entry}
+    assert errors == {f"move(apple, ...): apple has no point cloud (the clouds are named "
+                      f"{', '.join(sorted(clouds))}; a cloud's name is its object's id)"}
