@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import OntologyError
+from .inputs import first_line
 from .knowledge import load_knowledge_base
 
 
@@ -63,5 +64,4 @@ def _reason(error: Exception) -> str:
     reason = error.args
     while isinstance(reason, tuple) and reason:
         reason = reason[-1]
-    lines = str(reason if isinstance(reason, str) else error).strip().splitlines()
-    return lines[0] if lines else type(error).__name__
+    return first_line(reason if isinstance(reason, str) else error)

@@ -29,6 +29,12 @@ def shown(value) -> str:
     return text if len(text) <= SHOWN else f"{text[:SHOWN // 2]}...{text[-SHOWN // 3:]}"
 
 
+def first_line(reason) -> str:
+    """The first line of an error's message (or of any text), or the error's type name when it has none."""
+    lines = str(reason).strip().splitlines()
+    return lines[0] if lines else type(reason).__name__
+
+
 def input_file(path, kind: str, error: type[AffordanceError]) -> Path:
     """``path`` (a str or Path) as a Path to a regular file that exists; raise ``error`` saying why it is not one
     ("no such scene file", "is a directory", a name too long or with a null byte ...). ``kind``: "scene file"."""

@@ -19,7 +19,7 @@ from . import queries
 from .errors import OntologyError
 from .facts import TOPOLOGY_TYPES
 from .grounding import APPROACHES, OFFSET_DIRECTIONS
-from .inputs import input_file, quiet_rdflib, refuse_entities, shown
+from .inputs import first_line, input_file, quiet_rdflib, refuse_entities, shown
 from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform
 from .rules import BINDING_KINDS, RELATIVE_KINDS
 from .vocabulary import local_name
@@ -140,9 +140,7 @@ def parse_ontology(path: Path) -> Graph:
         with quiet_rdflib():
             graph.parse(path, format="xml")
     except Exception as error:  # rdflib's RDF/XML parser raises many unrelated types (ParserError, LookupError ...)
-        lines = str(error).strip().splitlines()
-        raise OntologyError(f"{path}: not an OWL ontology in RDF/XML ({lines[0] if lines else type(error).__name__})"
-                            ) from None
+        raise OntologyError(f"{path}: not an OWL ontology in RDF/XML ({first_line(error)})") from None
     if (None, RDF.type, OWL.Ontology) not in graph:
         raise OntologyError(f"{path}: not an OWL ontology (it declares no owl:Ontology)")
     _check_iris(graph, str(path))

@@ -12,7 +12,7 @@ from rdflib.plugins.sparql.parserutils import CompValue
 from rdflib.plugins.sparql.sparql import Query
 
 from .errors import QueryError
-from .inputs import quiet_rdflib
+from .inputs import first_line, quiet_rdflib
 from .vocabulary import AFF
 
 NAMESPACES = {"aff": AFF, "owl": OWL, "rdf": RDF, "rdfs": RDFS}
@@ -46,7 +46,7 @@ def run_text(text: str, graph: Graph, source: str = "query"):
         try:
             query = prepareQuery(text, initNs=NAMESPACES)
         except Exception as error:  # pyparsing raises its own exception types
-            raise QueryError(f"{source}: not a valid SPARQL query ({_first_line(error)})") from None
+            raise QueryError(f"{source}: not a valid SPARQL query ({first_line(error)})") from None
         if _calls_a_service(query.algebra):
             raise QueryError(f"{source}: the query calls another endpoint (SERVICE), which afford does not do; it "
                              "queries the scene's own graph")
@@ -59,7 +59,7 @@ def run_text(text: str, graph: Graph, source: str = "query"):
                     pass
             return result
         except Exception as error:  # a bad regular expression, a date out of range, a FROM graph not loaded ...
-            raise QueryError(f"{source}: the query failed ({_first_line(error)})") from None
+            raise QueryError(f"{source}: the query failed ({first_line(error)})") from None
 
 
 def _calls_a_service(node) -> bool:
@@ -69,9 +69,3 @@ def _calls_a_service(node) -> bool:
     if isinstance(node, (list, tuple)):
         return any(_calls_a_service(value) for value in node)
     return False
-
-
-def _first_line(error: Exception) -> str:
-    """The first line of an error's message, or its type's name when it has none."""
-    text = str(error).strip().splitlines()
-    return text[0] if text else type(error).__name__
