@@ -7,7 +7,6 @@ A labelled scene cloud is an ``.npz`` with ``points`` (N x 3 float), ``labels`` 
 
 from __future__ import annotations
 
-import json
 import zipfile
 import zlib
 from pathlib import Path
@@ -16,7 +15,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from reasoner.errors import CloudError, OutputError
-from reasoner.inputs import input_file
+from reasoner.inputs import input_file, read_json as read_json_file
 
 #: What numpy raises for a .npy or .npz file it cannot read: truncated, corrupt, holding pickled objects.
 _UNREADABLE = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
@@ -94,15 +93,7 @@ def open_file(path: Path):
 def read_json(path: str | Path, what: str):
     """The JSON value in the file at ``path`` (UTF-8, with or without a byte order mark), or raise CloudError
     saying why it is not ``what`` (e.g. "an open3d intrinsic JSON file")."""
-    path = check_file(path)
-    try:
-        return json.loads(path.read_text(encoding="utf-8-sig"))
-    except RecursionError:
-        raise CloudError(f"{path}: not {what} (the JSON is nested too deeply)") from None
-    except (ValueError, UnicodeDecodeError) as error:
-        raise CloudError(f"{path}: not {what} ({error})") from None
-    except OSError as error:
-        raise CloudError(f"{path}: cannot be read ({error.strerror or error})") from None
+    return read_json_file(check_file(path), what, CloudError)
 
 
 def load_npy(path: Path) -> np.ndarray:

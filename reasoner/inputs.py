@@ -3,6 +3,7 @@ file, and an RDF file's text (no DTD entities); and rdflib's warnings kept quiet
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import stat
@@ -57,6 +58,19 @@ def input_file(path, kind: str, error: type[AffordanceError]) -> Path:
     if not stat.S_ISREG(mode):
         raise error(f"{shown(path)}: not a regular file, so not {article} {kind}")
     return path
+
+
+def read_json(path: Path, what: str, error: type[AffordanceError]):
+    """The JSON value in the file at ``path`` (UTF-8, with or without a byte order mark), or raise ``error`` saying
+    why it is not ``what`` (e.g. "valid JSON", "an open3d intrinsic JSON file")."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8-sig"))
+    except RecursionError:
+        raise error(f"{shown(path)}: not {what} (nested too deeply)") from None
+    except (ValueError, UnicodeDecodeError) as failure:
+        raise error(f"{shown(path)}: not {what} ({failure})") from None
+    except OSError as failure:
+        raise error(f"{shown(path)}: cannot be read ({failure.strerror or failure})") from None
 
 
 #: Longest entity value read, in characters: an abbreviated namespace IRI is far shorter.

@@ -14,7 +14,6 @@ robot's hand as an object ``hand`` that touches nothing.
 
 from __future__ import annotations
 
-import json
 import re
 import reprlib
 from collections import Counter
@@ -28,7 +27,7 @@ from rdflib.namespace import RDF, RDFS, XSD
 
 from . import queries
 from .errors import SceneError
-from .inputs import input_file, quiet_rdflib, shown
+from .inputs import input_file, quiet_rdflib, read_json, shown
 from .vocabulary import AFF, NAME_PATTERN, NAME_RULE
 
 HAND_ID = "hand"
@@ -206,15 +205,7 @@ def read_scene(path: str | Path) -> Scene:
         except Exception as error:  # rdflib's Turtle parser raises several unrelated exception types
             raise SceneError(f"{path}: not valid Turtle ({_turtle_reason(error)})") from None
         return scene_from_graph(graph, str(path), default_name=path.stem)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8-sig"))  # with or without a byte order mark
-    except RecursionError:
-        raise SceneError(f"{path}: not valid JSON (nested too deeply)") from None
-    except (ValueError, UnicodeDecodeError) as error:
-        raise SceneError(f"{path}: not valid JSON ({error})") from None
-    except OSError as error:
-        raise SceneError(f"{path}: cannot be read ({error.strerror})") from None
-    scene = scene_from_dict(data, str(path), default_name=path.stem)
+    scene = scene_from_dict(read_json(path, "valid JSON", SceneError), str(path), default_name=path.stem)
     if scene.clouds is not None:
         clouds = input_file(path.parent / scene.clouds, "clouds file", SceneError).resolve()
         scene = Scene(scene.name, scene.objects, scene.touching, scene.comment, str(clouds))

@@ -276,7 +276,7 @@ def test_ragged_points_and_poses_are_cloud_errors(points, pose, what):
 
 def test_deeply_nested_intrinsics_are_one_cloud_error(tmp_path, depth_files):
     (tmp_path / "camera.json").write_text("[" * 100_000 + "]" * 100_000)
-    with pytest.raises(CloudError, match="camera.json: not an open3d intrinsic JSON file .the JSON is nested too deep"):
+    with pytest.raises(CloudError, match="camera.json: not an open3d intrinsic JSON file .nested too deep"):
         read_observation(depth_files[1] / "depth.png", intrinsics=tmp_path / "camera.json")
 
 

@@ -187,7 +187,7 @@ def test_an_unused_empty_name_of_a_labelled_npz_is_kept_for_perceive_to_ignore(t
 def test_deeply_nested_label_names_are_one_cloud_error(tmp_path):
     np.save(tmp_path / "labels.npy", np.arange(3))
     (tmp_path / "names.json").write_text("[" * 100_000 + "]" * 100_000)
-    with pytest.raises(CloudError, match="names.json: not a JSON mapping from label to name .the JSON is nested too deeply"):
+    with pytest.raises(CloudError, match="names.json: not a JSON mapping from label to name .nested too deeply"):
         read_label_source(tmp_path / "labels.npy", 3, tmp_path / "names.json")
 
 
