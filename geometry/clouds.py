@@ -14,7 +14,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from reasoner.errors import CloudError, OutputError
+from reasoner.errors import CloudError
 from reasoner.inputs import input_file, read_json as read_json_file
 
 #: What numpy raises for a .npy or .npz file it cannot read: truncated, corrupt, holding pickled objects.
@@ -67,19 +67,6 @@ def name_list(names: np.ndarray, what: str) -> list[str]:
 def check_file(path: str | Path) -> Path:
     """``path`` as a Path, or raise CloudError saying why it is no file to read (no such file, a directory ...)."""
     return input_file(path, "file", CloudError)
-
-
-def check_output_path(path: str | Path, what: str) -> Path:
-    """``path`` (given as ``what``, e.g. an option) as a Path, or raise OutputError if no file can be written there:
-    an empty name, a directory, or a directory that does not exist."""
-    if str(path) == "":
-        raise OutputError(f"{what}: the file name is empty")
-    path = Path(path)
-    if path.is_dir():
-        raise OutputError(f"{path}: is a directory; {what} names the file to write")
-    if not path.parent.is_dir():
-        raise OutputError(f"{path}: cannot be written: no such directory {path.parent}")
-    return path
 
 
 def open_file(path: Path):

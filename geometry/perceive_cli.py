@@ -109,16 +109,16 @@ def run(args: argparse.Namespace) -> int:
 def check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
     """The scene JSON (``--out``; None: print the scene) and the picture (``--plot``) to write, or OutputError if
     one cannot be written or would overwrite an input file or another output (the JSON's .npz included)."""
-    from geometry.clouds import check_output_path
+    from reasoner.inputs import output_file
     from geometry.plot import check_plot_path
 
     outputs: list[tuple[str, Path]] = []
     if args.out is not None:
-        out = check_output_path(args.out, "--out")
+        out = output_file(args.out, "--out")
         if out.suffix.lower() == ".npz":
             raise OutputError(f"{out}: --out names the scene JSON, whose clouds go to the .npz of the same stem; "
                               "give it another suffix (.json)")
-        outputs += [("--out", out), ("the clouds of --out", check_output_path(out.with_suffix(".npz"), "--out"))]
+        outputs += [("--out", out), ("the clouds of --out", output_file(out.with_suffix(".npz"), "--out"))]
     if args.plot is not None:
         outputs.append(("--plot", check_plot_path(args.plot)))
     given = (args.input, args.camera_pose, args.labels, args.label_names, args.intrinsics, args.color)

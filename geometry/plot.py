@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from geometry.clouds import check_output_path
+from reasoner.inputs import output_file
 from geometry.directions import Directions
 from reasoner.errors import OutputError
 
@@ -93,7 +93,7 @@ def check_plot_path(path: str | Path) -> Path:
     a format matplotlib writes; the command lines call it before the work whose picture it is."""
     from matplotlib.backend_bases import FigureCanvasBase
 
-    path = check_output_path(path, "--plot")
+    path = output_file(path, "--plot")
     formats = FigureCanvasBase.get_supported_filetypes()
     if path.suffix[1:].lower() not in formats:
         named = f"{path.suffix} is not" if path.suffix else "no suffix names"

@@ -9,10 +9,9 @@ import json
 import os
 import sys
 from importlib.metadata import entry_points
-from pathlib import Path
 
 from .errors import AffordanceError, OutputError, QueryError
-from .inputs import input_file, shown
+from .inputs import input_file, output_file, shown
 
 EXIT_BAD_INPUT = 2
 #: The options that send a command's results to a file instead of standard output (export's -o, perceive's --out).
@@ -229,18 +228,15 @@ def run_export(args) -> int:
     from .knowledge import load_knowledge_base
     from .scene import read_scene
 
-    if args.output == "":
-        raise OutputError("--output: the file name is empty (leave --output out to write to standard output)")
+    output = None if args.output is None else output_file(args.output, "--output")  # checked before any work
     scene = read_scene(args.scene)
     graph = full_graph(load_knowledge_base(args.ontology), scene)
     text = graph.serialize(format=args.format)
-    if args.output is not None:
+    if output is not None:
         try:
-            Path(args.output).write_text(text, encoding="utf-8")
+            output.write_text(text, encoding="utf-8")
         except OSError as error:
-            raise OutputError(f"{shown(args.output)}: cannot be written ({error.strerror})") from None
-        except ValueError as error:  # an embedded null byte
-            raise OutputError(f"{shown(args.output)}: cannot be written ({error})") from None
+            raise OutputError(f"{shown(output)}: cannot be written ({error.strerror})") from None
     else:
         sys.stdout.write(text)
     return 0

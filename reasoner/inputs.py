@@ -11,7 +11,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from xml.parsers import expat
 
-from .errors import AffordanceError
+from .errors import AffordanceError, OutputError
 
 SHOWN = 120  # characters of a path or value that a message shows
 
@@ -57,6 +57,23 @@ def input_file(path, kind: str, error: type[AffordanceError]) -> Path:
         raise error(f"{shown(path)}: is a directory, not {article} {kind}")
     if not stat.S_ISREG(mode):
         raise error(f"{shown(path)}: not a regular file, so not {article} {kind}")
+    return path
+
+
+def output_file(path, what: str) -> Path:
+    """``path`` (given as ``what``, e.g. "--out") as a Path to which a file can be written, or raise OutputError
+    saying why not: an empty name, a directory, a directory that does not exist, a name too long."""
+    if str(path) == "":
+        raise OutputError(f"{what}: the file name is empty")
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise OutputError(f"{shown(path)}: is a directory; {what} names the file to write")
+        if not path.parent.is_dir():
+            raise OutputError(f"{shown(path)}: cannot be written: no such directory {shown(path.parent)}")
+    except (OSError, ValueError) as failure:  # a name too long, an embedded null byte
+        raise OutputError(f"{shown(path)}: cannot be written ({getattr(failure, 'strerror', None) or failure})"
+                          ) from None
     return path
 
 
