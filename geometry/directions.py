@@ -307,7 +307,8 @@ def neighbour_directions(name: str, main: Voxels, other: Voxels, *, k: int = DEF
         distances, nearest = other.tree.query(main.points)
     if back is None:
         back, _ = main.tree.query(other.points)
-    return _clustered(_contact(main, _Searched(name, other, whole, distances, nearest, back), voxel), k, seed)
+    searched = _Searched(name, other, whole, distances, nearest, back)
+    return _clustered(searched, _contact(main, searched, voxel), k, seed)
 
 
 @dataclass(frozen=True, eq=False)
@@ -324,21 +325,9 @@ class _Searched:
     back: np.ndarray
 
 
-@dataclass(frozen=True, eq=False)
-class _Contact:
-    """What steps 2 to 4 find for one neighbour: the unit vectors (n, 3) that k-means clusters into its axes, the
-    main object's near side and the closest voxel distance (metres); the rest as :class:`NeighbourDirections`."""
-
-    name: str
-    vectors: np.ndarray
-    distance: float
-    near: NearSide
-    local: Voxels
-    whole: Callable[[], Voxels] | None
-
-
-def _contact(main: Voxels, searched: _Searched, voxel: float) -> _Contact:
-    """Steps 2 to 4 of the module docstring for one neighbour of ``main``, its searches done."""
+def _contact(main: Voxels, searched: _Searched, voxel: float) -> tuple[np.ndarray, NearSide]:
+    """Steps 2 to 4 of the module docstring for one neighbour of ``main``, its searches done: the unit vectors (n, 3)
+    that k-means clusters into its axes, and the main object's near side."""
     name, other, whole = searched.name, searched.voxels, searched.whole
     distances, nearest, back = searched.distances, searched.nearest, searched.back
     their_near = np.flatnonzero(back < _near_cut(back, voxel, NEAR_BINS))  # the selection of near_side(back)
@@ -364,16 +353,17 @@ def _contact(main: Voxels, searched: _Searched, voxel: float) -> _Contact:
             raise CloudError(f"{name} lies where the main object lies (the same voxels and centroid): no direction "
                              "points towards it")
         axes = unit_vector(axis, f"{name}: direction")[None]
-    return _Contact(name, axes, float(distances.min()), near, other, whole)
+    return axes, near
 
 
-def _clustered(contact: _Contact, k: int, seed: int) -> NeighbourDirections:
-    """Step 5 of the module docstring: the neighbour's forbidden axes from the vectors of its ``contact``."""
-    centres, sizes = _cluster(contact.vectors, k, seed)
+def _clustered(searched: _Searched, contact: tuple[np.ndarray, NearSide], k: int, seed: int) -> NeighbourDirections:
+    """Step 5 of the module docstring: the forbidden axes of the neighbour ``searched`` from its ``contact``."""
+    vectors, near = contact
+    centres, sizes = _cluster(vectors, k, seed)
     for array in (centres, sizes):
         array.setflags(write=False)
-    return NeighbourDirections(contact.name, centres, sizes, contact.distance, contact.near, contact.local,
-                               contact.whole)
+    return NeighbourDirections(searched.name, centres, sizes, float(searched.distances.min()), near,
+                               searched.voxels, searched.whole)
 
 
 def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: float = DEFAULT_RADIUS,
@@ -416,7 +406,7 @@ def approach_directions(clouds: Mapping[str, np.ndarray], main: str, *, radius: 
                 back, _ = _nearest(mine, theirs.points, closest + voxel, depth, voxel)  # a voxel to spare for rounding
                 searched.append(_Searched(name, theirs, whole, distances, nearest, back))
         contacts = [_contact(mine, neighbour, voxel) for neighbour in searched]
-        neighbours = [_clustered(contact, k, seed) for contact in contacts]
+        neighbours = [_clustered(neighbour, contact, k, seed) for neighbour, contact in zip(searched, contacts)]
         sphere = _sphere(samples)
         axes = _all_axes(neighbours)
         forbidden = forbidden_mask(sphere, axes, rim)
