@@ -248,22 +248,22 @@ def near_side(distances: np.ndarray, width: float, measure: Callable[[], np.ndar
         if not np.isfinite(distances).all():
             raise ValueError("near_side: distances with inf need a measure for the complete histogram")
         measure = partial(_given, distances)
-    cut = _near_cut(distances, width, NEAR_BINS)
+    cut = _near_cut(distances, width)
     return NearSide(np.flatnonzero(distances < cut), cut, width, measure)
 
 
-def _near_cut(distances: np.ndarray, width: float, max_bins: int) -> float:
+def _near_cut(distances: np.ndarray, width: float) -> float:
     """The end (metres) of the first maximum of the histogram of ``distances`` (``inf`` allowed as in near_side)."""
     finite = np.isfinite(distances)
     if finite.all():
         counts, edges = _histogram(distances, width)
     else:
-        # Some distance lies max_bins + 1 bins or more past the smallest, so the full histogram has more than max_bins
-        # bins and its first max_bins are half-open, [edge, next edge): they are counted here from the same edges.
+        # Some distance lies NEAR_BINS + 1 bins or more past the smallest, so the full histogram has more than
+        # NEAR_BINS bins and its first NEAR_BINS are half-open, [edge, next edge): counted here from the same edges.
         low = float(distances[finite].min())
-        edges = low + np.arange(max_bins + 1) * width
+        edges = low + np.arange(NEAR_BINS + 1) * width
         counts = np.diff(np.searchsorted(np.sort(distances[finite]), edges))
-    return float(edges[_first_peak(counts, max_bins) + 1])
+    return float(edges[_first_peak(counts) + 1])
 
 
 def _given(distances: np.ndarray) -> np.ndarray:
@@ -283,10 +283,10 @@ def _histogram(distances: np.ndarray, width: float) -> tuple[np.ndarray, np.ndar
     return counts, edges
 
 
-def _first_peak(counts: np.ndarray, max_bins: int) -> int:
-    """The last bin of the first maximum of ``counts``: walk while the counts rise, at most ``max_bins`` bins."""
+def _first_peak(counts: np.ndarray) -> int:
+    """The last bin of the first maximum of ``counts``: walk while the counts rise, at most ``NEAR_BINS`` bins."""
     peak = 0
-    while peak + 1 < min(len(counts), max_bins) and counts[peak + 1] > counts[peak]:
+    while peak + 1 < min(len(counts), NEAR_BINS) and counts[peak + 1] > counts[peak]:
         peak += 1
     return peak
 
@@ -330,7 +330,7 @@ def _contact(main: Voxels, searched: _Searched, voxel: float) -> tuple[np.ndarra
     that k-means clusters into its axes, and the main object's near side."""
     name, other, whole = searched.name, searched.voxels, searched.whole
     distances, nearest, back = searched.distances, searched.nearest, searched.back
-    their_near = np.flatnonzero(back < _near_cut(back, voxel, NEAR_BINS))  # the selection of near_side(back)
+    their_near = np.flatnonzero(back < _near_cut(back, voxel))  # near_side's selection; back may hold inf
     near = near_side(distances, voxel, measure=partial(_measured, whole or other, main.points))
     index = near.selected
     normals = _near_normals(main, index)
