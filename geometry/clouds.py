@@ -33,13 +33,19 @@ def real_array(values, what: str) -> np.ndarray:
     return np.asarray(array, dtype=float)
 
 
-def check_points(points: np.ndarray, what: str = "cloud") -> np.ndarray:
-    """Return ``points`` as a float64 (N, 3) array, or raise CloudError naming what is wrong."""
+def point_array(points, what: str) -> np.ndarray:
+    """``points`` as a float64 (N, 3) array with at least one row, NaN allowed, or raise CloudError naming ``what``."""
     array = real_array(points, what)
     if array.ndim != 2 or array.shape[1] != 3:
         raise CloudError(f"{what}: expected an N x 3 array of points, got shape {array.shape}")
     if len(array) == 0:
         raise CloudError(f"{what}: the cloud is empty")
+    return array
+
+
+def check_points(points: np.ndarray, what: str = "cloud") -> np.ndarray:
+    """Return ``points`` as a float64 (N, 3) array, or raise CloudError naming what is wrong."""
+    array = point_array(points, what)
     if not np.isfinite(array).all():
         raise CloudError(f"{what}: the cloud has NaN or infinite coordinates")
     return array

@@ -32,7 +32,7 @@ from typing import Mapping
 import numpy as np
 
 from geometry.clouds import (CLOUD_SUFFIXES, check_file, load_npy, load_npz, name_list, quiet_open3d,
-                             read_cloud_file, read_json, real_array)
+                             point_array, read_cloud_file, read_json, real_array)
 from geometry.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.lccp import LCCPParams, convex_connections, lccp
 from geometry.plane import DEFAULT_ITERATIONS, Plane, fit_plane
@@ -139,11 +139,7 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     the optional label source; ``gravity`` (output frame) overrides minus the table normal."""
     timings: dict[str, float] = {}
     pose = _pose(camera_pose)
-    points = real_array(points, "perceive")
-    if points.ndim != 2 or points.shape[1] != 3:
-        raise CloudError(f"perceive: expected an N x 3 array of points, got shape {points.shape}")
-    if len(points) == 0:
-        raise CloudError("perceive: the cloud is empty")
+    points = point_array(points, "perceive")
     finite = np.isfinite(points).all(axis=1)
     if not finite.any():
         raise CloudError("perceive: the cloud has no finite point (all NaN or infinite)")
@@ -310,11 +306,7 @@ def read_observation(path: str | Path, camera_pose=None, intrinsics: str | Path 
 def _read_npz_observation(path: Path) -> Observation:
     """The points (N x 3) and optional colours (N x 3, 0-255) of the .npz file at ``path``."""
     arrays = load_npz(path, ("points",), ("colors",))
-    points = real_array(arrays["points"], f"{path}: points")
-    if points.ndim != 2 or points.shape[1:] != (3,):
-        raise CloudError(f"{path}: points must be an N x 3 array, got shape {points.shape}")
-    if len(points) == 0:
-        raise CloudError(f"{path}: the cloud is empty")
+    points = point_array(arrays["points"], f"{path}: points")
     colors = arrays.get("colors")
     if colors is not None:
         colors = real_array(colors, f"{path}: colors")
