@@ -78,9 +78,7 @@ class Analysis:
     def verdict(self, action: str) -> str:
         """The verdict on an action over all its bindings: permitted if any binding is, else needs_knowledge if
         any is, else denied. Raise KeyError for an action the analysis does not contain."""
-        verdicts = {entry.verdict for entry in self.actions if entry.action == action}
-        if not verdicts:
-            raise KeyError(action)
+        verdicts = {entry.verdict for entry in self.entries(action)}
         for verdict in (PERMITTED, NEEDS_KNOWLEDGE):
             if verdict in verdicts:
                 return verdict

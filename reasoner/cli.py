@@ -56,14 +56,6 @@ def _discard_output() -> None:
         pass
 
 
-def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
-    """The argument parser with every subcommand, the registered plug-ins' included unless ``plugins`` is False."""
-    parser, sub = _built_in_parser()
-    if plugins:
-        _add_plugin_commands(sub)
-    return parser
-
-
 def _add_plugin_commands(sub) -> None:
     """Add the subcommands registered under ``afford.commands`` to ``sub`` (an argparse sub-parsers action)."""
     for entry_point in sorted(entry_points(group="afford.commands"), key=lambda e: e.name):

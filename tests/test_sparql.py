@@ -87,7 +87,6 @@ def test_names_reach_sparql_only_as_bound_values():
                                                                                              "red_pedestal"]
     hostile = Literal('cup" } UNION { ?m ?p ?s } #')
     assert queries.run("topology", graph, main=hostile) == []
-    import re
 
     keywords = re.compile(r"\b(SELECT|ASK|CONSTRUCT|DESCRIBE|PREFIX|FILTER|VALUES|WHERE)\b")
     for path in (ROOT / "reasoner").glob("*.py"):  # no query text is written in the code: all is in queries/
