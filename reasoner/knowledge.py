@@ -87,17 +87,14 @@ CACHE_VERSION = 4  # raise when ActionDefinition changes shape
 
 def _read_cache(cache_file: Path | None) -> tuple[ActionDefinition, ...] | None:
     """The actions a cache file holds, or None when there is none or it is not what _write_cache writes (a damaged
-    cache is read afresh): a non-empty list of actions that reads back to the same JSON."""
+    cache is read afresh): a non-empty list of actions, each list in it a list."""
     if cache_file is None or not cache_file.is_file():
         return None
     try:
-        data = json.loads(cache_file.read_text(encoding="utf-8"))
-        actions = tuple(_action_from_dict(item) for item in data)
+        actions = tuple(_action_from_dict(item) for item in _listed(json.loads(cache_file.read_text(encoding="utf-8"))))
     except (OSError, ValueError, KeyError, TypeError, RecursionError):
         return None
-    if not actions or json.loads(_cache_text(actions)) != data:
-        return None
-    return actions
+    return actions or None
 
 
 def _write_cache(cache_file: Path | None, actions: tuple[ActionDefinition, ...]) -> None:
@@ -118,14 +115,31 @@ def _cache_text(actions: tuple[ActionDefinition, ...]) -> str:
 
 
 def _action_from_dict(item: dict) -> ActionDefinition:
+    """The action a cache entry holds; TypeError or KeyError if the entry is not what _cache_text writes."""
     return ActionDefinition(
         **{**item,
-           "rows": tuple(EventChainRow(r["first"], r["second"], tuple(r["relations"])) for r in item["rows"]),
-           "topologies": frozenset(item["topologies"]),
-           "steps": tuple(PrimitiveStep(s["index"], s["name"], s["role"],
-                                        Transform(**s["transform"]) if s["transform"] else None, s["iri"])
-                          for s in item["steps"]),
-           "bindings": tuple(RoleBinding(**b) for b in item["bindings"])})
+           "rows": tuple(EventChainRow(r["first"], r["second"], tuple(_listed(r["relations"])))
+                         for r in _listed(item["rows"])),
+           "topologies": frozenset(_listed(item["topologies"])),
+           "steps": tuple(PrimitiveStep(s["index"], s["name"], s["role"], _cached_transform(s["transform"]),
+                                        s["iri"]) for s in _listed(item["steps"])),
+           "bindings": tuple(RoleBinding(**b) for b in _listed(item["bindings"]))})
+
+
+def _listed(value) -> list:
+    """``value`` if it is a list; TypeError otherwise (a string would read as a list of its letters)."""
+    if not isinstance(value, list):
+        raise TypeError(f"expected a list, got {type(value).__name__}")
+    return value
+
+
+def _cached_transform(value) -> Transform | None:
+    """A cached step's transform (a dict, or None for none); TypeError otherwise."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise TypeError(f"expected a transform, got {type(value).__name__}")
+    return Transform(**value)
 
 
 def parse_ontology(path: Path) -> Graph:

@@ -287,7 +287,9 @@ def test_the_cache_returns_what_a_fresh_read_returns(tmp_path, monkeypatch):
     fresh = load_knowledge_base(cache=False)
     load_knowledge_base()  # writes the cache
     assert list(tmp_path.glob("affordances/actions-*.json"))
-    assert load_knowledge_base().actions == fresh.actions
+    with monkeypatch.context() as patch:  # read from the cache, not the ontology
+        patch.setattr("reasoner.knowledge.parse_ontology", lambda path: pytest.fail("the cache was not used"))
+        assert load_knowledge_base().actions == fresh.actions
 
 
 @pytest.mark.parametrize("damage", ["[]", "{}", "not json",
