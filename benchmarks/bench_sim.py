@@ -1,8 +1,8 @@
 """Benchmark: executing actions with sim/executor.py (pybullet DIRECT mode).
 
 Prints (1) the simulation speed during execution, in simulated seconds per wall-clock second (target: at least 10
-times real time), for push (scenes/sim/push.json), put on top (the paper's scene 2) and take down
-(scenes/sim/take_down.json): over the stepping alone (the physics, the contact reading and the event chain recorder,
+times real time), for push and take down of the orange (the paper's scene 3) and put on top (scene 2): over the
+stepping alone (the physics, the contact reading and the event chain recorder,
 without the IK and path planning of the moves), also per CPU second of the process (which other work on a shared
 machine does not take), and over the whole run; and the CPU microseconds the contact reading takes a step; each beside the
 baseline that reads the contacts of every pair of bodies every step (``run(..., read_all=True)``) instead of the pairs
@@ -32,8 +32,8 @@ from reasoner.knowledge import load_knowledge_base  # noqa: E402
 from sim.robot.arm import READY, kept_state, pose_distance, reset_joints, solve_ik, tcp_pose  # noqa: E402
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes" / "sim"
-EXECUTIONS = (("push.json", "push", "box", None, None), ("scene2.json", "put_on_top", "apple", None, "blue_plate"),
-              ("take_down.json", "take_down", "orange", None, None))
+EXECUTIONS = (("scene3.json", "push", "orange", None, None), ("scene2.json", "put_on_top", "apple", None, "blue_plate"),
+              ("scene3.json", "take_down", "orange", None, None))
 ROUNDS = 5
 SPEED_TARGET = 10.0  # simulated seconds per wall second
 IK_TARGET = 0.005  # seconds
@@ -99,7 +99,7 @@ def grounded_poses(kb) -> list[tuple[np.ndarray, np.ndarray]]:
 def bench_ik(kb) -> None:
     poses = grounded_poses(kb)
     ours, plain, our_errors, plain_errors = [], [], [], []
-    with open_world(SCENES / "push.json") as world:
+    with open_world(SCENES / "scene3.json") as world:
         arm = world.arm
         for position, rotation in poses:
             quaternion = Rotation.from_matrix(rotation).as_quat().tolist()

@@ -2,13 +2,17 @@
 
 Frames and units: the cloud frame (one frame for all objects), metres. The object's reference pose has the identity
 orientation and sits at its centroid (mean of its points); T = (R, p) is applied to that pose, so the commanded hand
-pose is rotation R at position centroid + p, both in the cloud frame. R holds the end-effector's axes as columns:
+pose is rotation R at position centroid + p, both in the cloud frame. One exception: a move "up" above another
+object than the main (a place) onto a large top (a table, a board) is referred to the free spot of that top nearest
+to the main (:func:`geometry.directions.place.place_spot`), not to its centroid, and approached straight from above
+(nothing stands within the hand's radius of the spot to forbid it). R holds the end-effector's axes as columns:
 tool z = -a points from the hand into the object, tool x as
 :func:`geometry.directions.transforms.matrix_from_approach` chooses (the cloud frame's x made perpendicular, or its y
 when x is along the approach). The result is one reasoner.grounding.GroundedStep per primitive.
 
 A primitive is read by attribute only: ``index`` (int), ``text`` (str), ``name`` (str), ``object`` (object id or
-None) and ``transform`` (None, or with ``name`` (str), ``direction`` and ``offset`` (metres)). The transform's ``direction``:
+None), ``role`` (optional: the one whose role is "main" names the main) and ``transform`` (None, or with ``name``
+(str), ``direction`` and ``offset`` (metres)). The transform's ``direction``:
 "object" p = 0 (reach the object); "approach" p = offset * a, a the unit approach direction from the object towards
 the free side the hand comes from (pre-grasp); "up" p = offset * up; "push" p = -offset * a, through the object away
 from the hand. A move without a transform is grounded as "object". Other primitives pass through with no transform."""
@@ -22,6 +26,7 @@ import numpy as np
 from geometry.arrays import unit_vector
 from geometry.directions.clusters import DEFAULT_K
 from geometry.directions.method import DEFAULT_RADIUS, Directions, approach_directions
+from geometry.directions.place import place_spot
 from geometry.directions.transforms import matrix_from_approach
 from geometry.directions.voxels import DEFAULT_VOXEL
 from reasoner.errors import CloudError
@@ -43,13 +48,16 @@ def ground_primitives(primitives: Iterable[Any], clouds: Mapping[str, np.ndarray
     ``directions`` ({object id: Directions}) keeps the directions computed, so that calls with the same clouds and
     parameters share them; by default each call computes its own. ``approach`` is where the hand comes from (the
     action's ``aff:approachFrom``): "above", the free direction nearest to ``preferred`` (the direction method's
-    choice rule), or "side", a horizontal line through the object free both ways (Directions.side_approach), for
+    choice rule), or "side", a horizontal direction free on the hand's side whose opposite leads towards no
+    neighbour, nearest to the horizontal part of ``preferred`` where it has one (Directions.side_approach), for
     pushing and drawing along the support. The transforms come from the knowledge base, which has checked them.
     """
     if approach not in APPROACHES:
         raise CloudError(f"unknown approach {approach!r} (one of {', '.join(APPROACHES)})")
     up = unit_vector(up, "up")
     found: dict[str, Directions] = {} if directions is None else directions
+    primitives = list(primitives)
+    main = next((primitive.object for primitive in primitives if getattr(primitive, "role", None) == "main"), None)
     grounded = []
     for primitive in primitives:
         target, transform = primitive.object, primitive.transform
@@ -61,24 +69,31 @@ def ground_primitives(primitives: Iterable[Any], clouds: Mapping[str, np.ndarray
         if target not in clouds:
             raise CloudError(f"move({target}, ...): {target} has no point cloud (the clouds are named "
                              f"{', '.join(sorted(clouds)) or 'nothing'}; a cloud's name is its object's id)")
-        if target not in found:
-            found[target] = approach_directions(clouds, target, radius=radius, voxel=voxel, k=k, seed=seed,
-                                                preferred=preferred)
-        around = found[target]
-        a = around.approach if approach == "above" else around.side_approach(up)
-        if a is None:
-            raise CloudError(f"move({target}, ...): every direction around {target} is forbidden, no way to approach"
-                             if approach == "above" else
-                             f"move({target}, ...): no horizontal line through {target} is free both ways, no way to "
-                             "push or draw it")
         kind, offset = ("object", 0.0) if transform is None else (transform.direction, transform.offset)
         problem = transform_problem(kind, offset)
         if problem:
             raise CloudError(f"move({target}, ...): {problem}")
+        spot = (place_spot(clouds, target, main, up, radius)
+                if kind == "up" and main is not None and target != main and main in clouds else None)
+        if spot is not None:  # nothing stands within the hand's radius of the spot: straight down onto it
+            a, position = up, spot
+        else:
+            if target not in found:
+                found[target] = approach_directions(clouds, target, radius=radius, voxel=voxel, k=k, seed=seed,
+                                                    preferred=preferred)
+            around = found[target]
+            a = around.approach if approach == "above" else around.side_approach(up, preferred=preferred)
+            if a is None:
+                raise CloudError(f"move({target}, ...): every direction around {target} is forbidden, no way to "
+                                 "approach" if approach == "above" else
+                                 f"move({target}, ...): no horizontal direction to {target} is free on the hand's "
+                                 "side without the object moving towards a neighbour on the other, no way to push or "
+                                 "draw it")
+            position = around.voxels.centroid
         p = {"object": np.zeros(3), "approach": offset * a, "up": offset * up, "push": -offset * a}[kind]
         grounded.append(GroundedStep(primitive.index, primitive.text,
                                      tuple(_vector(row) for row in matrix_from_approach(a)), _vector(p), _vector(a),
-                                     _vector(around.voxels.centroid)))
+                                     _vector(position)))
     return tuple(grounded)
 
 

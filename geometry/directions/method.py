@@ -127,10 +127,14 @@ class Directions:
         """Whether ``direction`` (3,, any length, cloud frame) lies in the forbidden set (exactly, not on the sampling)."""
         return bool(forbidden_mask(np.atleast_2d(unit_vector(direction, "direction")), self.axes, self.rim)[0])
 
-    def side_approach(self, up: Sequence[float], tolerance: float = SIDE_TOLERANCE) -> np.ndarray | None:
+    def side_approach(self, up: Sequence[float], tolerance: float = SIDE_TOLERANCE,
+                      preferred: Sequence[float] | None = None) -> np.ndarray | None:
         """The side approach (unit, cloud frame) for pushing and drawing, with ``up`` (3,, any length) against
-        gravity: see :func:`geometry.directions.sphere.best_side_approach`."""
-        return best_side_approach(self.sphere, self.forbidden, self.axes, unit_vector(up, "up"), self.rim, tolerance)
+        gravity and the hand preferring the horizontal part of ``preferred`` (3,, any length; None: no preference):
+        see :func:`geometry.directions.sphere.best_side_approach`."""
+        towards = np.array([n.towards for n in self.neighbours]).reshape(-1, 3)
+        return best_side_approach(self.sphere, self.forbidden, self.axes, towards, unit_vector(up, "up"), self.rim,
+                                  tolerance, None if preferred is None else unit_vector(preferred, "preferred"))
 
     def to_dict(self) -> dict:
         """The answer as the JSON object ``afford directions --json`` prints."""

@@ -66,6 +66,14 @@ class NeighbourDirections:
         """All of the neighbour's voxels (cloud frame, metres)."""
         return self.local if self.whole is None else self.whole()
 
+    @property
+    def towards(self) -> np.ndarray:
+        """The direction (3,, unit, cloud frame) in which the neighbour lies: the mean of its axes weighted by their
+        clusters' voxels (the main's near side's mean normal); zero when the axes cancel (a neighbour all around)."""
+        resultant = self.sizes @ self.axes
+        norm = float(np.linalg.norm(resultant))
+        return resultant / norm if norm > 1e-9 else np.zeros(3)
+
 
 @dataclass(frozen=True, eq=False)
 class Searched:

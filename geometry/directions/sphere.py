@@ -1,6 +1,7 @@
 """The sphere of directions (step 6 of the direction method): an even sampling, the forbidden half-spheres around
 axes, and the two approach rules (from above: the free direction nearest the preferred one; from the side: a
-horizontal line free both ways). Unit vectors in the clouds' frame, pointing away from the main object."""
+horizontal direction free on the hand's side, leading towards no neighbour on the object's). Unit vectors in the
+clouds' frame, pointing away from the main object."""
 
 from __future__ import annotations
 
@@ -15,6 +16,19 @@ DEFAULT_SAMPLES = 10_000
 
 #: Degrees next to a half-sphere's rim that count as free.
 DEFAULT_RIM = 10.0
+
+
+#: A neighbour whose direction is within this many degrees of straight down is one the main object rests on.
+BELOW = 45.0
+
+
+#: Degrees towards a neighbour beside it that a pushed object may move past it (about the sphere sampling's spacing).
+PAST = 3.0
+
+
+#: Side approaches within this many degrees (about up) of the nearest one's angle to the preferred side count as
+#: equally near (so that lines across the preferred side are chosen between by their margins alone).
+PREFERENCE_BAND = 10.0
 
 
 #: Degrees from the horizontal plane within which a side approach may lie.
@@ -57,20 +71,37 @@ def best_approach(sphere: np.ndarray, forbidden: np.ndarray, axes: np.ndarray, p
     return sphere[int(np.argmax(score))].copy()
 
 
-def best_side_approach(sphere: np.ndarray, forbidden: np.ndarray, axes: np.ndarray, up: np.ndarray, rim: float,
-                       tolerance: float = SIDE_TOLERANCE) -> np.ndarray | None:
-    """The side approach rule, for pushing and drawing: of the sample directions within ``tolerance`` degrees of the
-    plane perpendicular to ``up`` (unit, cloud frame) whose opposite is free too (the hand comes from one side and
-    moves the object towards the other), the one farthest from every forbidden half-sphere, both ways; ``None`` if
-    no horizontal line through the object is free both ways. ``sphere``, ``forbidden``, ``axes`` and ``rim`` as for
-    :func:`best_approach`."""
-    candidates = (np.abs(sphere @ up) <= np.sin(np.radians(tolerance))) & ~forbidden
-    if len(axes) == 0:
-        margin = -np.abs(sphere @ up)  # nothing near: the most horizontal direction
-    else:
-        alignment = axes @ sphere.T  # (m, S), as in forbidden_mask
-        candidates &= ~((-alignment).max(axis=0) > np.sin(np.radians(rim)))  # the opposite is free too
-        margin = -np.abs(alignment).max(axis=0)
+def best_side_approach(sphere: np.ndarray, forbidden: np.ndarray, axes: np.ndarray, towards: np.ndarray,
+                       up: np.ndarray, rim: float, tolerance: float = SIDE_TOLERANCE,
+                       preferred: np.ndarray | None = None) -> np.ndarray | None:
+    """The side approach rule, for pushing and drawing: of the free sample directions within ``tolerance`` degrees of
+    the plane perpendicular to ``up`` (unit, cloud frame) whose opposite leads towards no neighbour (the hand comes
+    from the free side and moves the object to the other), of those about as near to ``preferred``'s horizontal part as
+    the nearest (within PREFERENCE_BAND degrees; all when it has none: None or vertical), the one whose line keeps
+    farthest from every forbidden half-sphere; ``None`` if there is no such direction.
+
+    The hand's side must be free as the paper's half-spheres say (``forbidden``, around the m cluster ``axes``); the
+    object's side is checked against each neighbour's direction ``towards`` (n, 3, unit: the mean of its cluster
+    axes): the object, moving along the opposite of the approach, must not come nearer to a neighbour (by more than
+    PAST degrees; it may move down by up to ``rim`` degrees towards one within BELOW degrees of straight down, its
+    support). Why not the half-spheres both ways: a round object's near side fans its cluster axes out by 20 degrees
+    or more, and their half-spheres then forbid the lines along its support and past an object it touches, though
+    sliding along the support is what a push does, and sliding along the neighbour parts them (push apart).
+    ``sphere``, ``forbidden`` and ``rim`` as for :func:`best_approach`."""
+    level = np.abs(sphere @ up) <= np.sin(np.radians(tolerance))
+    # Towards a neighbour below (what the object rests on) the object may move down by up to the rim, as the hand
+    # from slightly above presses it onto its support; towards any other neighbour only by the sampling's spacing.
+    limit = np.sin(np.radians(np.where(towards @ up < -np.cos(np.radians(BELOW)), rim, PAST)))
+    own_side = (-sphere @ towards.T - limit).max(axis=1) if len(towards) else np.full(len(sphere), -1.0)
+    candidates = level & ~forbidden & (own_side <= 0)
     if not candidates.any():
         return None
-    return sphere[int(np.argmax(np.where(candidates, margin, -np.inf)))].copy()
+    # The line farthest from every forbidden half-sphere, both ways; with nothing near, the most horizontal.
+    score = -np.abs(sphere @ axes.T).max(axis=1) if len(axes) else -np.abs(sphere @ up)
+    flat = np.zeros(3) if preferred is None else preferred - (preferred @ up) * up
+    if np.linalg.norm(flat) > 1e-9:  # of the candidates about as near to the preferred side as the nearest, the widest
+        level_part = sphere - np.outer(sphere @ up, up)  # the angle about up, whatever the tilt
+        cosine = level_part @ (flat / np.linalg.norm(flat)) / np.maximum(np.linalg.norm(level_part, axis=1), 1e-12)
+        angle = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+        candidates &= angle <= angle[candidates].min() + PREFERENCE_BAND
+    return sphere[int(np.argmax(np.where(candidates, score, -np.inf)))].copy()

@@ -7,9 +7,13 @@ the grounded approach a), the fingers closing along tool y (``sim.robot.arm``).
 The grounding fixes tool z; the turn about it is a choice (``matrix_from_approach`` takes tool x from the world's x).
 From above, the executor tries the grounded R, its half turn (``grasp_rotations``: the two fingers are alike) and the
 two quarter turns, so that the fingers can close along either horizontal axis of the object, whichever is clear of
-its neighbours. From the side (pushing), the hand comes horizontally, its fingers closed into a paddle, the palm (15
-cm along tool y) lying flat, and tool z tilted SIDE_TILT below the horizontal: a level hand at the centre height of an
-object lower than about 11 cm would put the wrist (the 5 cm link around A6, 17 cm behind the TCP) into the table.
+its neighbours. From the side (pushing), the hand comes along the horizontal approach with its fingers closed into a
+paddle (the two pads, 4 x 2 cm, at the TCP), the palm standing (tool y in the vertical plane of the approach) and tool
+z tilted SIDE_TILT below the horizontal. Standing, the palm (15 cm along tool y, 6 cm along tool x, 5 to 9 cm
+behind the TCP) is 6 cm wide across the push's way, so that it passes beside a neighbour that touches the main
+(the yellow pedestal beside scene 2's apple), where a palm lying flat, 15 cm wide, swept it; the steep tilt lifts
+the palm's lower end off the support and the wrist (the 5 cm link around A6, 17 cm behind the TCP) well above it.
+The pads push along the approach, and a little down onto the support.
 """
 
 from __future__ import annotations
@@ -24,9 +28,11 @@ from sim.robot.arm import Arm
 from sim.robot.gripper import grasp_rotations
 from sim.world.contacts import TOUCH_DISTANCE
 
-#: Tool z below the horizontal for side approaches (radians): the wrist clears the support by 1 cm or more for
-#: objects whose centre is at least 2 cm above it.
-SIDE_TILT = math.radians(15.0)
+#: Tool z below the horizontal for side approaches (radians). The pads' tips are then about 2.5 cm below the TCP, the
+#: standing palm's lower end about 1 cm, clear of the support for objects whose centre is at least 3 cm above it;
+#: pushes of the paper's scenes and of push_together.json succeed alike from 45 to 60 degrees (at 30 the palm's end
+#: meets scene 2's green plate, at 40 the apple rolls off it).
+SIDE_TILT = math.radians(50.0)
 #: Quarter turn about tool z: R @ QUARTER turns the fingers' closing axis by 90 degrees.
 QUARTER = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
@@ -53,12 +59,13 @@ def above_rotations(rotation: Sequence[Sequence[float]]) -> tuple[np.ndarray, ..
 def side_rotations(approach: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0),
                    tilt: float = SIDE_TILT) -> tuple[np.ndarray, ...]:
     """The two hand rotations (3, 3) for pushing along -``approach`` (unit, horizontal, object towards the hand):
-    tool z along -approach tilted ``tilt`` radians down, tool y horizontal (the palm flat), either way round."""
+    tool z along -approach tilted ``tilt`` radians down, tool y in the vertical plane through the approach (the palm
+    standing), either way round."""
     a, up = np.asarray(approach, dtype=float), np.asarray(up, dtype=float)
     level = a - (a @ up) * up
     level /= np.linalg.norm(level)
     z = -math.cos(tilt) * level - math.sin(tilt) * up
-    y = np.cross(up, level)
+    y = up - (up @ z) * z
     y /= np.linalg.norm(y)
     first = np.column_stack([np.cross(y, z), y, z])
     return grasp_rotations(first)

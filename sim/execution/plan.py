@@ -101,7 +101,8 @@ def prepare(world: World, kb: KnowledgeBase, action: str, main: str, primary: st
     timings["reasoning"] = time.perf_counter() - start
     start = time.perf_counter()
     try:
-        grounded = ground_primitives(entry.primitives, object_clouds, approach=definition.approach, seed=seed)
+        grounded = ground_primitives(entry.primitives, object_clouds, approach=definition.approach, seed=seed,
+                                     preferred=_preferred(world, definition.approach))
     except CloudError as error:
         raise SimulationError(f"{action} of {main!r} cannot be grounded in the {clouds}'s clouds: {error}") from None
     timings["grounding"] = time.perf_counter() - start
@@ -112,6 +113,15 @@ def prepare(world: World, kb: KnowledgeBase, action: str, main: str, primary: st
                  for name, body in world.bodies.items()}
     return Plan(definition, entry, choice, clouds, graph, analysis, grounded,
                 tuple(tuple(float(v) for v in row) for row in rotation), positions, frame, timings, seed)
+
+
+def _preferred(world: World, approach: str) -> np.ndarray:
+    """The hand's preferred approach direction (world frame): straight up from above; from the side, against the
+    robot base's forward axis (its x), so that the arm pushes away from itself where the scene lets it."""
+    if approach != "side":
+        return np.array([0.0, 0.0, 1.0])
+    forward = np.array(p.getMatrixFromQuaternion(world.scene.robot.base.orientation)).reshape(3, 3)[:, 0]
+    return -forward
 
 
 def simulator_source(world: World, seed: int) -> tuple[Scene, dict, None]:

@@ -1,7 +1,7 @@
 """A simulation scene loaded into a pybullet client: the table as a fixed box whose top face is z = 0, each object
 as a body with its collision and visual shape, mass and friction; and the settling of the world until it is at rest.
 
-World frame: metres, z up, gravity 9.81 m/s^2 along -z, pybullet's time step (1/240 s).
+World frame: metres, z up, gravity 9.81 m/s^2 along -z, pybullet's time step (1/240 s), SOLVER_ITERATIONS.
 """
 
 from __future__ import annotations
@@ -19,6 +19,10 @@ from .contacts import contacts
 from .simscene import TABLE_ID, SimObject, SimScene, Table
 
 GRAVITY = 9.81
+#: Iterations of pybullet's contact solver a step (its default is 50). At 20 a step of the paper's scene 2 with the
+#: arm at rest took 159 us instead of 244 (measured here), and the settled contact graphs, the grasps and every
+#: execution of the tests come out as they do at 50.
+SOLVER_ITERATIONS = 20
 #: Rolling and spinning friction (m: the lever arm of the resisting torque per newton of normal force) of round
 #: things (spheres, cylinders), which otherwise roll or spin forever on the slightest push.
 ROLLING_FRICTION = 0.002
@@ -50,6 +54,7 @@ def build_world(client: int, scene: SimScene) -> dict[str, int]:
     client then holds a broken world: disconnect it)."""
     check_type(scene, SimScene, "the simulation scene", SimulationError, " (sim.world.read_sim_scene reads one)")
     p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=client)
+    p.setPhysicsEngineParameter(numSolverIterations=SOLVER_ITERATIONS, physicsClientId=client)
     bodies = {TABLE_ID: _table_body(client, scene.table)}
     for obj in scene.objects:
         bodies[obj.id] = _object_body(client, obj)

@@ -12,6 +12,8 @@ import pytest
 import reasoner.grounding
 from geometry.io.clouds import read_labelled_cloud, write_labelled_cloud
 from geometry.directions import approach_directions
+from geometry.directions.sphere import (DEFAULT_RIM, DEFAULT_SAMPLES, PAST, PREFERENCE_BAND, SIDE_TOLERANCE,
+                                        best_side_approach, forbidden_mask, sphere_sampling)
 from geometry.synthetic.example_clouds import SHIPPED, scene1_clouds
 from geometry.synthetic.surfaces import box_surface
 from reasoner.cli import main
@@ -73,7 +75,37 @@ def test_grasping_the_cup_comes_from_above_and_pushing_it_from_a_free_side(cup_j
     assert abs(push[2]) < np.sin(np.radians(10))  # horizontal
     # the box is at -x and the red pedestal at +x: the hand comes in, and the cup moves, along y
     assert abs(push[0]) < 0.2
-    assert not directions.is_forbidden(push) and not directions.is_forbidden(-push)
+    assert not directions.is_forbidden(push)  # the hand's side is free
+    for neighbour in directions.neighbours:  # and the cup moves towards none of its neighbours
+        assert -push @ neighbour.towards <= np.sin(np.radians(directions.rim)), neighbour.object
+
+
+def test_a_ball_is_pushed_along_its_support_though_its_fan_forbids_every_line_both_ways():
+    # A ball's near side towards the table below fans its cluster axes out 20 degrees around -z: their half-spheres
+    # forbid every level direction and, of the lines tilted up to 10 degrees, the lower end. The hand may come from
+    # slightly above (its side free) and move the ball slightly down along the table, which lies below, not ahead.
+    up = np.array([0, 0, 1.0])
+    tilt, turns = np.radians(20), np.radians(np.arange(0, 360, 45))
+    axes = np.column_stack([np.sin(tilt) * np.cos(turns), np.sin(tilt) * np.sin(turns), -np.cos(tilt) * np.ones(8)])
+    sphere = sphere_sampling(DEFAULT_SAMPLES)
+    forbidden = forbidden_mask(sphere, axes, DEFAULT_RIM)
+    level = np.abs(sphere @ up) <= np.sin(np.radians(SIDE_TOLERANCE))
+    both_ways = level & ~forbidden & ~forbidden_mask(-sphere, axes, DEFAULT_RIM)
+    assert not both_ways.any()  # the paper's half-spheres, both ways: no line
+    towards = np.array([[0, 0, -1.0]])  # the table: the mean of its axes
+    for preferred in ((-1.0, 0, 0), (0, 1.0, 0)):
+        push = best_side_approach(sphere, forbidden, axes, towards, up, DEFAULT_RIM, preferred=np.array(preferred))
+        assert push is not None, push
+        level = push[:2] / np.linalg.norm(push[:2])
+        # the preferred side: the fan forbids the lines nearest to it (the nearest free one is 6 to 9 degrees off),
+        # and the band's degrees count from there
+        assert level @ preferred[:2] > np.cos(np.radians(10 + PREFERENCE_BAND)), push
+        assert 0 < push[2] <= np.sin(np.radians(SIDE_TOLERANCE)) + 1e-9  # from slightly above
+        assert not forbidden_mask(push[None], axes, DEFAULT_RIM)[0]  # the hand's side is free
+    # a neighbour at -x: the hand prefers +x, but the ball may not move towards the neighbour, only past it
+    push = best_side_approach(sphere, forbidden, axes, np.array([[0, 0, -1.0], [-1.0, 0, 0]]), up, DEFAULT_RIM,
+                              preferred=np.array([1.0, 0, 0]))
+    assert push is not None and push[0] <= np.sin(np.radians(PAST)), push
 
 
 def test_the_table_shows_the_grounded_primitives(capsys):

@@ -22,14 +22,15 @@ from sim.world import read_sim_scene
 SIM = SCENES / "sim"
 
 #: The required executions: (scene file, action, main, primary, secondary). Push, pick and place and put on top as
-#: in the paper's Fig. 11 (pick and place and put on top on the paper's scene 2, which Table 2 and Fig. 5 permit);
-#: push, push apart, take down and push together on scenes of our own where the paper's instances cannot be
-#: executed (docs/sim.md, execution).
+#: in the paper's Fig. 11, push apart and take down, each on an instance of the paper's scenes that Table 2 permits;
+#: push together, which Table 2 denies in every column, on a scene of our own (docs/sim.md, execution).
 REQUIRED = {
+    "push_orange": ("scene3.json", "push", "orange", None, None),
+    "push_apple": ("scene2.json", "push", "apple", None, None),
     "pick_and_place": ("scene2.json", "pick_and_place", "apple", None, "blue_plate"),
     "put_on_top": ("scene2.json", "put_on_top", "apple", None, "blue_plate"),
-    "push_apart": ("push_apart.json", "push_apart", "box", "slab", None),
-    "take_down": ("take_down.json", "take_down", "orange", None, None),
+    "push_apart": ("scene2.json", "push_apart", "apple", "yellow_pedestal", None),
+    "take_down": ("scene3.json", "take_down", "orange", None, None),
     "push_together": ("push_together.json", "push_together", "box", None, "block"),
 }
 
@@ -41,14 +42,14 @@ def _poses(world):
 
 @pytest.fixture(scope="module")
 def push_run(tmp_path_factory):
-    """`afford execute` of the push on push.json, with --json and --record: (exit code, JSON, record folder)."""
+    """`afford execute` of the push of scene 3's orange, with --json and --record: (exit code, JSON, record folder)."""
     folder = tmp_path_factory.mktemp("push") / "record"
     import io
     from contextlib import redirect_stdout
 
     out = io.StringIO()
     with redirect_stdout(out):
-        code = main(["execute", str(SIM / "push.json"), "--action", "push", "--main", "box", "--json",
+        code = main(["execute", str(SIM / "scene3.json"), "--action", "push", "--main", "orange", "--json",
                      "--record", str(folder)])
     return code, json.loads(out.getvalue()), folder
 
@@ -56,15 +57,16 @@ def push_run(tmp_path_factory):
 def test_push_succeeds_and_its_observed_chain_is_the_ontologys(push_run, kb):
     code, result, folder = push_run
     assert code == 0 and result["success"] and result["reason"] is None
-    assert result["bindings"] == {"hand": "hand", "main": "box", "main_support": "table"}
+    assert result["bindings"] == {"hand": "hand", "main": "orange", "main_support": "board"}
     expected = [(row.first, row.second, list(row.relations)) for row in kb.action("push").rows]
     assert [(row["first"], row["second"], row["relations"]) for row in result["expected_sec"]] == expected
     assert [(row["first"], row["second"], row["relations"]) for row in result["observed_sec"]] == expected
     assert result["similarity"] == 1.0 and result["chains_agree"] and result["goal_held"]
-    assert result["moved"]["box"] == pytest.approx(0.1, abs=0.01)  # the push offset, from the contact
+    assert result["moved"]["orange"] == pytest.approx(0.1, abs=0.02)  # the push offset from the contact, and a roll
+    assert result["grounded"][0]["approach"][0] < -0.9  # from the robot's side (at -x), away from it
     assert [step["text"] for step in result["primitives"]] == [
-        "move(box, T[pre_contact])", "move(box, T[at_object])", "move(box, T[push_through])", "move(box, T[retreat])",
-        "goal check"]
+        "move(orange, T[pre_contact])", "move(orange, T[at_object])", "move(orange, T[push_through])",
+        "move(orange, T[retreat])", "goal check"]
     assert {"grounded", "timings", "hand_rotation"} <= set(result)
     assert result["timings"]["simulated"] > 1.0
     timeline = json.loads((folder / "timeline.json").read_text())
@@ -96,8 +98,8 @@ def test_a_denied_action_is_refused_before_any_motion(kb):
 
 
 def test_an_object_put_in_the_hands_way_after_grounding_fails_the_execution(kb):
-    with open_world(SIM / "push.json") as world:
-        plan = prepare(world, kb, "push", "box")
+    with open_world(SIM / "scene3.json") as world:
+        plan = prepare(world, kb, "push", "orange")
         x, y, _ = plan.grounded[0].target  # where the hand comes to push from
         shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.03, 0.03, 0.03], physicsClientId=world.client)
         world.bodies["crate"] = p.createMultiBody(0.5, shape, basePosition=[x, y + 0.02, 0.03],
@@ -105,11 +107,11 @@ def test_an_object_put_in_the_hands_way_after_grounding_fails_the_execution(kb):
         result = run(world, plan)
     assert not result.success
     assert "crate" in result.reason
-    assert not result.comparison.agrees  # the hand never reached the box
+    assert not result.comparison.agrees  # the hand never reached the orange
 
 
 def test_a_grasp_of_a_slippery_object_fails(kb):
-    scene = read_sim_scene(SIM / "take_down.json")
+    scene = read_sim_scene(SIM / "scene3.json")
     slippery = tuple(dataclasses.replace(obj, friction=0.05) if obj.id == "orange" else obj for obj in scene.objects)
     result = execute(dataclasses.replace(scene, objects=slippery), "take_down", "orange", kb=kb)
     assert not result.success
@@ -124,10 +126,13 @@ def test_the_cameras_clouds_drive_a_pick_and_place(kb):
     assert result.source == "camera" and "perception" in result.timings and result.similarity == 1.0
 
 
-def test_a_pose_out_of_reach_is_bad_input_named_before_any_motion(kb):
-    with pytest.raises(SimulationError, match=r"move\(table, T\[above\]\) at \(-0\.29\d, .*\) m is out of the "
-                                              "arm's reach"):
-        execute(SIM / "scene3.json", "take_down", "orange", kb=kb)
+def test_a_pose_out_of_reach_is_bad_input_named_before_any_motion(kb, tmp_path):
+    scene = json.loads((SIM / "scene3.json").read_text())
+    scene["robot"]["base"]["position"] = [-1.05, 0.0, 0.0]  # the orange 1.1 m away, beyond the arm's 0.8 m
+    (tmp_path / "far.json").write_text(json.dumps(scene))
+    with pytest.raises(SimulationError, match=r"move\(orange, T\[pre_contact\]\) at \(0\.06\d, .*\) m is out of "
+                                              "the arm's reach"):
+        execute(tmp_path / "far.json", "take_down", "orange", kb=kb)
 
 
 @pytest.mark.parametrize("arguments, message", [
@@ -152,7 +157,7 @@ def test_overlapping_objects_and_a_gui_without_display_are_bad_input(tmp_path, c
     assert "objects 'a' and 'b' overlap by" in capsys.readouterr().err
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert main(["execute", str(SIM / "push.json"), "--action", "push", "--main", "box", "--gui"]) == 2
+    assert main(["execute", str(SIM / "scene3.json"), "--action", "push", "--main", "orange", "--gui"]) == 2
     assert "--gui needs a display" in capsys.readouterr().err
 
 

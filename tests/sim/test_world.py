@@ -201,7 +201,7 @@ def test_paper_scenes_leave_room_for_the_robot_and_face_the_camera():
         scene = read_sim_scene(SIM_SCENES / f"scene{number}.json")
         base = scene.robot.base.position
         centre = [sum(obj.pose.position[i] for obj in scene.objects) / len(scene.objects) for i in range(2)]
-        assert 0.55 <= math.dist(base[:2], centre) <= 0.65
+        assert 0.55 <= math.dist(base[:2], centre) <= 0.75  # scene 2: 0.7 m, to push the apple away (its comment)
         assert all(math.dist(obj.pose.position[:2], (0, 0)) < 0.3 for obj in scene.objects)
         eye, target = scene.camera.position, scene.camera.target
         assert 1.0 <= math.dist(eye, target) <= 1.3
