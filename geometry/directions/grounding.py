@@ -3,9 +3,10 @@
 Frames and units: the cloud frame (one frame for all objects), metres. The object's reference pose has the identity
 orientation and sits at its centroid (mean of its points); T = (R, p) is applied to that pose, so the commanded hand
 pose is rotation R at position centroid + p, both in the cloud frame. One exception: a move "up" above another
-object than the main (a place) onto a large top (a table, a board) is referred to the free spot of that top nearest
-to the main (:func:`geometry.directions.place.place_spot`), not to its centroid, and approached straight from above
-(nothing stands within the hand's radius of the spot to forbid it). R holds the end-effector's axes as columns:
+object than the main (a place) is referred to a free spot on that object's top (its middle; on a large top, a table
+or a board, the free spot nearest to the main: :func:`geometry.directions.place.place_spot`), approached straight
+from above (nothing stands within the hand's radius of the spot to forbid it); only where there is no such spot do
+the centroid and the direction method decide. R holds the end-effector's axes as columns:
 tool z = -a points from the hand into the object, tool x as
 :func:`geometry.directions.transforms.matrix_from_approach` chooses (the cloud frame's x made perpendicular, or its y
 when x is along the approach). The result is one reasoner.grounding.GroundedStep per primitive.

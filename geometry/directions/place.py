@@ -1,12 +1,15 @@
-"""Where a held object is put down on a large secondary (take down onto the table, put on a board): the free spot of
-the secondary's top face nearest to the object, instead of the secondary's centroid.
+"""Where a held object is put down (pick and place, put on top, take down): a spot on the top face of the object it
+is put on, clear of everything standing there.
 
-The paper applies a move's T to the pose of its object. For a place onto a plate or a cup that is the right pose;
-for a table it is the middle of the table, which may be out of the arm's reach or taken by other objects, while a
-person taking an orange down from a board puts it on the table beside the board. So a secondary whose top is
-LARGE_TOP times the main's footprint across or more is placed on at the spot nearest to the main where the main's
-footprint lies on the top and keeps ``clearance`` from everything standing on it: the direction method's radius, the
-space the hand needs around the object it holds (the paper's "hardware dependent" radius).
+The paper applies a move's T to the pose of its object. For a place onto a plate or a cup that pose is the middle
+of its top, and so is the spot here; for a table it is the middle of the table, which may be out of the arm's reach
+or taken by other objects, while a person taking an orange down from a board puts it on the table beside the board.
+So a top LARGE_TOP times the main's footprint across or more is placed on at the spot nearest to the main where the
+main's footprint lies on the top. Either spot must keep the main's footprint ``clearance`` from everything standing
+on the top: the direction method's radius, the space the hand needs around the object it holds (the paper's
+"hardware dependent" radius). Nothing then stands within the hand's radius of the spot, so it is approached straight
+from above, whatever the direction method finds around the whole object (a plate whose bottom the camera does not
+see has every direction forbidden by the board it lies on: its rim is taken for the side near the board).
 
 Frames and units: the clouds' frame, metres; ``up`` a unit vector against gravity in that frame.
 """
@@ -37,18 +40,19 @@ SUPPORTED = 0.5
 def place_spot(clouds: Mapping[str, np.ndarray], target: str, main: str, up: np.ndarray,
                clearance: float) -> np.ndarray | None:
     """The spot (3,, on the top face of ``target``) to put ``main`` down on, both named clouds of ``clouds``
-    ({object id: (N, 3) points}), its footprint ``clearance`` metres from everything standing on the top; None when
-    the target's top is not large (then the centroid stays) or has no free spot the main fits on."""
+    ({object id: (N, 3) points}), its footprint ``clearance`` metres from everything standing on the top: the middle
+    of a small top, the free spot nearest to the main on a large one; None when there is no such spot."""
     flat = _horizontal_basis(up)
     top_points, height = _top_face(clouds[target], up)
     top = top_points @ flat.T  # (n, 2) on the horizontal plane
     own = clouds[main] @ flat.T
     centre = own.mean(axis=0)
     radius = float(np.linalg.norm(own - centre, axis=1).max())  # the footprint's circumscribed circle
-    if np.ptp(top, axis=0).min() < LARGE_TOP * 2 * radius:
-        return None
-    spots, spacing = _grid_on(top)
-    spots = spots[_supported(spots, cKDTree(top), SUPPORTED * radius, spacing)]
+    if np.ptp(top, axis=0).min() < LARGE_TOP * 2 * radius:  # a small top: its middle (the paper's pose)
+        spots = top.mean(axis=0)[None]
+    else:
+        spots, spacing = _grid_on(top)
+        spots = spots[_supported(spots, cKDTree(top), SUPPORTED * radius, spacing)]
     standing = [points[points @ up > height + STANDING] for name, points in clouds.items()
                 if name not in (target, main)]
     standing = np.concatenate(standing) if standing else np.zeros((0, 3))

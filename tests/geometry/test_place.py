@@ -1,5 +1,5 @@
 """Where a held object is put down (geometry/directions/place.py): on a large top, the free spot nearest to the
-object, clear of what stands there; on a small one, the centroid as the paper has it."""
+object, clear of what stands there; on a small one, the middle of its top, as the paper has it, if that is clear."""
 
 from __future__ import annotations
 
@@ -36,14 +36,20 @@ def test_the_spot_on_a_table_is_beside_the_board_nearest_to_the_orange_and_clear
     assert abs(spot[0]) <= 0.6 - 0.5 * radius + 0.01 and abs(spot[1]) <= 0.4 - 0.5 * radius + 0.01
 
 
-def test_a_top_with_no_free_spot_or_a_small_top_keeps_the_centroid():
+def test_a_top_with_no_free_spot_has_none():
     clouds = _kitchen()
     clouds["crowd"] = box_surface((1.2, 0.8, 0.1), (0, 0, 0.05), 60000, 3)  # something covering the whole table
     assert place_spot(clouds, "table", "orange", UP, CLEARANCE) is None
-    plate = {"plate": cylinder_surface(0.11, 0.02, (0, 0, 0.01), 4000, 4),
-             "orange": sphere_surface(0.0375, (0.3, 0, 0.0375), 2000, 2)}
+
+
+def test_on_a_small_top_the_spot_is_its_middle_while_nothing_stands_near_it():
+    plate = {"plate": cylinder_surface(0.11, 0.02, (0.1, 0.2, 0.01), 4000, 4),
+             "orange": sphere_surface(0.0375, (0.4, 0.2, 0.0375), 2000, 2)}
     assert 0.22 < LARGE_TOP * 2 * 0.0375  # a plate 22 cm across is small for an orange
-    assert place_spot(plate, "plate", "orange", UP, CLEARANCE) is None
+    spot = place_spot(plate, "plate", "orange", UP, CLEARANCE)
+    assert np.allclose(spot[:2], [0.1, 0.2], atol=0.005) and abs(spot[2] - 0.02) < 0.002  # the middle of its top
+    plate["cup"] = cylinder_surface(0.03, 0.08, (0.15, 0.2, 0.06), 2000, 5)  # a cup on the plate, 5 cm from it
+    assert place_spot(plate, "plate", "orange", UP, CLEARANCE) is None  # within the footprint and the hand's radius
 
 
 def test_a_place_above_the_table_is_grounded_at_the_spot_and_other_moves_at_the_centroid():
