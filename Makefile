@@ -20,3 +20,4 @@ bench: setup
 	.venv/bin/python benchmarks/bench_perception.py
 	.venv/bin/python benchmarks/bench_robot.py
 	.venv/bin/python benchmarks/bench_sim.py
+	.venv/bin/python benchmarks/bench_knowledge.py

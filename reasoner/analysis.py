@@ -9,6 +9,7 @@ from .errors import OntologyError, SceneError, SelectionError
 from .facts import SceneFacts, read_facts
 from .inputs import check_type, shown
 from .knowledge import KnowledgeBase
+from .object_knowledge import has_knowledge, scene_knowledge
 from .results import ActionVerdict, Analysis, BoundPrimitive  # noqa: F401  (the results' public home is here too)
 from .rules import evaluate
 from .scene import Scene, check_scene, scene_to_graph
@@ -21,21 +22,31 @@ def scene_facts(scene: Scene) -> SceneFacts:
 
 
 def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = None,
-            secondary: str | None = None) -> Analysis:
+            secondary: str | None = None, *, categories_from_labels: bool = False) -> Analysis:
     """Judge every action of ``kb`` for ``main`` in ``scene``; ``primary`` and ``secondary`` fill those roles
     where an action takes them from the selection, and are tried over the scene where they are not given.
-    Raise SelectionError for an object that is not in the scene or cannot play its role."""
+    Raise SelectionError for an object that is not in the scene or cannot play its role.
+
+    Object knowledge the scene states (categories, facts) decides the actions that need it
+    (reasoner.object_knowledge: HermiT, cached); ``categories_from_labels`` also takes an object's label as its
+    category where it is a category's label, and the analysis's notes say so. SceneError for knowledge the
+    ontology cannot read or finds inconsistent."""
     check_arguments(kb, scene)
     selection = check_selection(scene, main, primary, secondary)
     facts = scene_facts(scene)
-    entries = tuple(entry for action in kb.actions for entry in evaluate(action, facts, selection))
-    return Analysis(scene.name, main, facts.support.get(main), facts.topology.get(main, ()), entries)
+    knowledge = None
+    if categories_from_labels or has_knowledge(scene):
+        knowledge = scene_knowledge(kb, scene, categories_from_labels)
+    entries = tuple(entry for action in kb.actions for entry in evaluate(action, facts, selection, knowledge))
+    return Analysis(scene.name, main, facts.support.get(main), facts.topology.get(main, ()), entries,
+                    () if knowledge is None else knowledge.notes)
 
 
-def analyse_all(kb: KnowledgeBase, scene: Scene) -> tuple[Analysis, ...]:
+def analyse_all(kb: KnowledgeBase, scene: Scene, *, categories_from_labels: bool = False) -> tuple[Analysis, ...]:
     """Analyse every object of the scene (the hand excepted) as main, with no primary or secondary given."""
     check_arguments(kb, scene)
-    return tuple(analyse(kb, scene, main) for main in scene_facts(scene).objects)
+    return tuple(analyse(kb, scene, main, categories_from_labels=categories_from_labels)
+                 for main in scene_facts(scene).objects)
 
 
 def check_arguments(kb: KnowledgeBase, scene: Scene) -> None:

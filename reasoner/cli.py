@@ -103,6 +103,9 @@ def _built_in_parser():
     analyze.add_argument("--secondary", help="id of the secondary object (likewise)")
     _ontology_option(analyze)
     analyze.add_argument("--json", action="store_true", help="print the result as JSON")
+    analyze.add_argument("--categories-from-labels", action="store_true",
+                         help="take an object's label as its category where it is a category's label (said in the "
+                              "output; off by default: a label is a name, not knowledge)")
     analyze.set_defaults(run=run_analyze)
 
     sparql = sub.add_parser("sparql", help="run a SPARQL query over ontology, scene and inferred affordances")
@@ -147,7 +150,8 @@ def run_analyze(args) -> int:
 
     scene = read_scene(args.scene)
     kb = load_knowledge_base(args.ontology)
-    result = analyse(kb, scene, args.main, args.primary, args.secondary)
+    result = analyse(kb, scene, args.main, args.primary, args.secondary,
+                     categories_from_labels=args.categories_from_labels)
     grounded, note = ground_analysis(kb, scene, result)
     if args.json:
         print(json.dumps(result.to_dict(grounded), indent=2, allow_nan=False))
@@ -160,10 +164,14 @@ def run_analyze(args) -> int:
     print(f"topology: {list(result.topology)}")
     for subgraph in result.subgraphs:
         print(f"  {describe_subgraph(result.main, result.support, subgraph)}")
+    for text in result.notes:
+        print(f"note: {text}")
     rows = []
     for entry in result.actions:
         bindings = _other_bindings(entry)
         detail = "; ".join(entry.reasons) if entry.reasons else " -> ".join(p.text for p in entry.primitives)
+        if entry.knowledge and not entry.reasons:  # a permitted action that knowledge decided: what held, first
+            detail = "; ".join(entry.knowledge) + ": " + detail
         rows.append((entry.action, entry.verdict, bindings, detail))
     print()
     print(format_table(("action", "verdict", "bindings", "reason / primitives"), rows))

@@ -61,7 +61,8 @@ def bound_primitives(steps: Sequence[PrimitiveStep], bindings: dict[str, str]) -
 @dataclass(frozen=True)
 class ActionVerdict:
     """The verdict on one action under one binding of its roles (roles that could not be bound are absent), the
-    reasons of a denial, and the bound primitives of a permitted action."""
+    reasons of a denial (or of needing knowledge), the bound primitives of a permitted action, and the object
+    knowledge that decided it: what held, in words (reasoner.object_knowledge; empty where none was stated)."""
 
     action: str
     label: str
@@ -69,12 +70,16 @@ class ActionVerdict:
     bindings: dict[str, str]
     reasons: tuple[str, ...]
     primitives: tuple[BoundPrimitive, ...]
+    knowledge: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        """The JSON form of ``afford analyze --json``'s entries."""
-        return {"action": self.action, "label": self.label, "verdict": self.verdict,
+        """The JSON form of ``afford analyze --json``'s entries (``knowledge`` only where some was used)."""
+        data = {"action": self.action, "label": self.label, "verdict": self.verdict,
                 "bindings": dict(self.bindings), "reasons": list(self.reasons),
                 "primitives": [primitive.to_dict() for primitive in self.primitives]}
+        if self.knowledge:
+            data["knowledge"] = list(self.knowledge)
+        return data
 
 
 @dataclass(frozen=True)
@@ -86,6 +91,7 @@ class Analysis:
     support: str | None
     subgraphs: tuple[Subgraph, ...]
     actions: tuple[ActionVerdict, ...]
+    notes: tuple[str, ...] = ()  # what the analysis assumed (labels taken as categories)
 
     @property
     def topology(self) -> tuple[int, ...]:
@@ -119,6 +125,9 @@ class Analysis:
             if grounding is not None:
                 entry["grounded"] = [step.to_dict() for step in grounding.steps]
                 entry["grounding_error"] = grounding.error
-        return {"scene": self.scene, "main": self.main, "support": self.support, "topology": list(self.topology),
+        data = {"scene": self.scene, "main": self.main, "support": self.support, "topology": list(self.topology),
                 "subgraphs": [{"neighbour": s.neighbour, "type": s.type} for s in self.subgraphs],
                 "actions": actions}
+        if self.notes:
+            data["notes"] = list(self.notes)
+        return data

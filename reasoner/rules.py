@@ -48,9 +48,12 @@ def plan(action: ActionDefinition, given: frozenset[str]) -> tuple[Level, ...]:
     return tuple(levels)
 
 
-def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str]) -> list[ActionVerdict]:
+def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str],
+             knowledge=None) -> list[ActionVerdict]:
     """Every verdict on ``action`` for the selection (``main`` and optionally ``primary``, ``secondary``): one per
-    binding of its tried roles, or a single denial when no object can fill one of them.
+    binding of its tried roles, or a single denial when no object can fill one of them. ``knowledge`` (a
+    reasoner.object_knowledge.SceneKnowledge, or None) decides the knowledge preconditions of an action that needs
+    knowledge; without it, or without preconditions for the action, such an action needs knowledge.
 
     Roles are bound one after the other (see :func:`plan`); the precondition cells and the distinctness of two
     roles are checked as soon as both are bound, so the work shared by many candidates is done once.
@@ -64,7 +67,7 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
 
     def descend(index: int, failures: list[str]) -> None:
         if index == len(levels):
-            results.append(_verdict(action, bindings.copy(), failures + topology))
+            results.append(_verdict(action, bindings.copy(), failures + topology, knowledge))
             return
         level = levels[index]
         for obj, failure in _options(action, level, bindings, bool(failures), facts, selection):
@@ -82,13 +85,27 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     return results
 
 
-def _verdict(action: ActionDefinition, bindings: dict[str, str], reasons: list[str]) -> ActionVerdict:
-    """The verdict on ``action`` under ``bindings`` given the ``reasons`` against it."""
+def _verdict(action: ActionDefinition, bindings: dict[str, str], reasons: list[str], knowledge=None) -> ActionVerdict:
+    """The verdict on ``action`` under ``bindings`` given the touching layers' ``reasons`` against it: for an action
+    that needs knowledge, a failing precondition denies it (its reason first), an unknown one leaves it needing
+    knowledge (saying which fact is missing), and when all hold the touching layers decide (docs/knowledge.md)."""
+    held: tuple[str, ...] = ()
     if action.knowledge:
-        return ActionVerdict(action.id, action.label, NEEDS_KNOWLEDGE, bindings, (action.knowledge, *reasons), ())
+        judged = None if knowledge is None else knowledge.judge(action.id, bindings)
+        if judged is None:
+            return ActionVerdict(action.id, action.label, NEEDS_KNOWLEDGE, bindings, (action.knowledge, *reasons), ())
+        failing = [text for outcome, text in judged if outcome == "fails"]
+        unknown = [text for outcome, text in judged if outcome == "unknown"]
+        if failing:
+            return ActionVerdict(action.id, action.label, DENIED, bindings, (*failing, *reasons), ())
+        if unknown:
+            return ActionVerdict(action.id, action.label, NEEDS_KNOWLEDGE, bindings,
+                                 (action.knowledge, *unknown, *reasons), ())
+        held = tuple(text for _, text in judged)
     if reasons:
-        return ActionVerdict(action.id, action.label, DENIED, bindings, tuple(reasons), ())
-    return ActionVerdict(action.id, action.label, PERMITTED, bindings, (), bound_primitives(action.steps, bindings))
+        return ActionVerdict(action.id, action.label, DENIED, bindings, tuple(reasons), (), held)
+    return ActionVerdict(action.id, action.label, PERMITTED, bindings, (), bound_primitives(action.steps, bindings),
+                         held)
 
 
 def _check(action: ActionDefinition, level: Level, bindings: dict[str, str], facts: SceneFacts,

@@ -7,9 +7,12 @@ JSON form::
      "touching": [["cup", "box"]]}
 
 ``on`` names the object's support and implies touching it. Optional fields: ``comment`` (scene and object),
-``hand`` (object: true marks the robot's hand) and ``clouds`` (scene: a labelled ``.npz`` cloud, path relative
-to the scene file, whose names are object ids). Any other field is an error. A scene without a hand gets the
-robot's hand as an object ``hand`` that touches nothing.
+``hand`` (object: true marks the robot's hand), ``clouds`` (scene: a labelled ``.npz`` cloud, path relative
+to the scene file, whose names are object ids), and the object knowledge of docs/knowledge.md: ``category`` (a
+category name or a list of them) and ``facts`` (``[relation, id]``, ``[relation, {"some": category}]``, each
+possibly after ``"not"``), checked against the ontology when an analysis reads them (reasoner.object_knowledge).
+Any other field is an error. A scene without a hand gets the robot's hand as an object ``hand`` that touches
+nothing.
 """
 
 from __future__ import annotations
@@ -39,19 +42,36 @@ HAND_ID = "hand"
 NOT_TEXT = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
 NOT_NAME = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff\ufffe\uffff]")  # named first; then str.isprintable
 SCENE_FIELDS = {"name", "objects", "touching", "comment", "clouds"}
-OBJECT_FIELDS = {"id", "label", "on", "hand", "comment"}
+OBJECT_FIELDS = {"id", "label", "on", "hand", "comment", "category", "facts"}
+#: Most categories and facts one object may state.
+MAX_KNOWLEDGE = 64
 ADDED_HAND_COMMENT = "added by the reasoner: the scene names no hand"
 
 
 @dataclass(frozen=True)
+class Fact:
+    """A fact of object knowledge about a scene object: it has the object ``relation`` (a local name, ``contains``)
+    to the scene object ``target``, or, with ``some``, to some object of the category named ``target``; ``negated``:
+    it has not."""
+
+    relation: str
+    target: str
+    some: bool = False
+    negated: bool = False
+
+
+@dataclass(frozen=True)
 class SceneObject:
-    """One object of a scene: its id, an optional label, the id of the object it rests on, whether it is the hand."""
+    """One object of a scene: its id, an optional label, the id of the object it rests on, whether it is the hand,
+    and the object knowledge stated about it: category names and facts."""
 
     id: str
     label: str | None = None
     on: str | None = None
     hand: bool = False
     comment: str | None = None
+    categories: tuple[str, ...] = ()
+    facts: tuple[Fact, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -123,6 +143,14 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
             raise SceneError(f"{source}: the hand {obj.id!r} cannot rest on an object")
         if obj.on in hands:
             raise SceneError(f"{source}: object {obj.id!r} rests on the hand {obj.on!r}; the hand supports nothing")
+    for obj in objects:
+        for fact in obj.facts:
+            if not fact.some and fact.target not in known:
+                raise SceneError(f"{source}: object {obj.id!r}: fact {_fact_text(fact)} names {fact.target!r}, "
+                                 "which is not an object of the scene")
+            if not fact.some and fact.target == obj.id:
+                raise SceneError(f"{source}: object {obj.id!r}: fact {_fact_text(fact)} is about the object "
+                                 "itself")
     cycle = _support_cycle(objects)
     if cycle:
         raise SceneError(f"{source}: the supports form a cycle: {' -> '.join(cycle + [cycle[0]])}")
@@ -165,6 +193,55 @@ def _check_object(obj, source: str) -> None:
         raise SceneError(f"{source}: object {obj.id!r}: 'on' must be a string")
     if not isinstance(obj.hand, bool):
         raise SceneError(f"{source}: object {obj.id!r}: 'hand' must be true or false")
+    if not isinstance(obj.categories, tuple) or not isinstance(obj.facts, tuple):
+        raise SceneError(f"{source}: object {obj.id!r}: categories and facts must be tuples")
+    if len(obj.categories) + len(obj.facts) > MAX_KNOWLEDGE:
+        raise SceneError(f"{source}: object {obj.id!r} states more than {MAX_KNOWLEDGE} categories and facts")
+    for name in obj.categories:
+        _check_text(name, f"object {obj.id!r}: a category", source, NOT_NAME)
+    for fact in obj.facts:
+        if not (isinstance(fact, Fact) and isinstance(fact.relation, str) and isinstance(fact.target, str)
+                and isinstance(fact.some, bool) and isinstance(fact.negated, bool)):
+            raise SceneError(f"{source}: object {obj.id!r}: a fact must be a Fact of a relation and a target")
+        _check_text(fact.relation, f"object {obj.id!r}: a fact's relation", source, NOT_NAME)
+        _check_text(fact.target, f"object {obj.id!r}: a fact's target", source, NOT_NAME)
+
+
+def _fact_text(fact: Fact) -> str:
+    """A fact as the JSON form writes it, for messages."""
+    target = f'{{"some": {fact.target!r}}}' if fact.some else repr(fact.target)
+    return f"[{'not, ' if fact.negated else ''}{fact.relation!r}, {target}]"
+
+
+def _categories_from_json(value, where: str) -> tuple[str, ...]:
+    """The ``category`` field: one name or a list of names."""
+    names = [value] if isinstance(value, str) else value
+    if not isinstance(names, list) or not all(isinstance(name, str) for name in names):
+        raise SceneError(f"{where}: 'category' must be a category name or a list of them")
+    if len(names) > MAX_KNOWLEDGE:
+        raise SceneError(f"{where}: more than {MAX_KNOWLEDGE} categories")
+    return tuple(names)
+
+
+def _facts_from_json(value, where: str) -> tuple[Fact, ...]:
+    """The ``facts`` field: a list of [relation, id], [relation, {"some": category}], each possibly after "not"."""
+    if not isinstance(value, list):
+        raise SceneError(f"{where}: 'facts' must be a list of facts")
+    if len(value) > MAX_KNOWLEDGE:
+        raise SceneError(f"{where}: more than {MAX_KNOWLEDGE} facts")
+    facts = []
+    for item in value:
+        negated = isinstance(item, list) and len(item) == 3 and item[0] == "not"
+        parts = item[1:] if negated else item
+        if not (isinstance(parts, list) and len(parts) == 2 and isinstance(parts[0], str)
+                and (isinstance(parts[1], str) or (isinstance(parts[1], dict) and set(parts[1]) == {"some"}
+                                                   and isinstance(parts[1]["some"], str)))):
+            raise SceneError(f'{where}: fact {reprlib.repr(item)} is none of [relation, id], [relation, {{"some": '
+                             'category}], ["not", relation, id], ["not", relation, {"some": category}]')
+        relation, target = parts
+        some = isinstance(target, dict)
+        facts.append(Fact(relation, target["some"] if some else target, some, negated))
+    return tuple(facts)
 
 
 def _check_text(text, what: str, source: str, forbidden: re.Pattern = NOT_TEXT) -> None:
@@ -247,8 +324,11 @@ def scene_from_dict(data, source: str = "scene", default_name: str = "scene") ->
         for key in ("label", "on", "comment"):  # JSON's null is no value of these fields
             if key in item and not isinstance(item[key], str):
                 raise SceneError(f"{source}: object {reprlib.repr(name)}: {key!r} must be a string")
+        where = f"{source}: object {reprlib.repr(name)}"
         built.append(SceneObject(item["id"], item.get("label"), item.get("on"), item.get("hand", False),
-                                 item.get("comment")))
+                                 item.get("comment"),
+                                 _categories_from_json(item["category"], where) if "category" in item else (),
+                                 _facts_from_json(item["facts"], where) if "facts" in item else ()))
     for key in ("name", "comment", "clouds"):
         if key in data and not isinstance(data[key], str):
             raise SceneError(f"{source}: {key!r} must be a string")
@@ -275,6 +355,11 @@ def scene_to_dict(scene: Scene) -> dict:
                 item[key] = getattr(obj, key)
         if obj.hand:
             item["hand"] = True
+        if obj.categories:
+            item["category"] = list(obj.categories)
+        if obj.facts:
+            item["facts"] = [(["not"] if fact.negated else []) + [fact.relation, {"some": fact.target} if fact.some
+                                                                   else fact.target] for fact in obj.facts]
         objects.append(item)
     supports = {tuple(sorted((obj.id, obj.on))) for obj in scene.objects if obj.on}
     data = {"name": scene.name, "objects": objects,
@@ -331,11 +416,16 @@ def scene_to_graph(scene: Scene) -> Graph:
 TURTLE_OBJECT_PREDICATES = {RDF.type, RDFS.label, RDFS.comment, AFF.objectId, AFF.restsOn, AFF.touches,
                             AFF.inScene}
 TURTLE_SCENE_PREDICATES = {RDF.type, RDFS.label, RDFS.comment, AFF.sceneName}
+#: Types of a scene object that say what it is in the scene, not its category.
+SCENE_TYPES = {AFF.SceneObject, AFF.Hand, URIRef("http://www.w3.org/2002/07/owl#NamedIndividual")}
 
 
 def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "scene") -> Scene:
     """Read a scene asserted in RDF (the Turtle form): aff:SceneObject / aff:Hand individuals with aff:objectId
-    (or the IRI's last part as id), aff:restsOn, aff:touches; at most one aff:Scene with aff:sceneName."""
+    (or the IRI's last part as id), aff:restsOn, aff:touches; at most one aff:Scene with aff:sceneName. Object
+    knowledge: another ``rdf:type`` in the ontology's namespace names a category (``a aff:Cup``), another property
+    of that namespace towards a scene object a fact (``aff:contains <#water>``); the ontology checks both when an
+    analysis reads them. (The negated and "some" facts of the JSON form have no Turtle form here yet.)"""
     scenes = set(graph.subjects(RDF.type, AFF.Scene))
     if len(scenes) > 1:
         raise SceneError(f"{source}: the file describes {len(scenes)} scenes; give one per file")
@@ -366,14 +456,21 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
     objects = []
     for node in nodes:
         where = f"object {ids[node]!r}"
-        _check_predicates(graph, node, TURTLE_OBJECT_PREDICATES, source, where)
+        facts = tuple(Fact(_iri_tail(predicate), ids[value])
+                      for predicate, value in sorted(graph.predicate_objects(node))
+                      if predicate not in TURTLE_OBJECT_PREDICATES and str(predicate).startswith(str(AFF))
+                      and value in ids)
+        _check_predicates(graph, node, TURTLE_OBJECT_PREDICATES | {AFF[fact.relation] for fact in facts}, source,
+                          where)
+        categories = tuple(sorted(_iri_tail(kind) for kind in graph.objects(node, RDF.type)
+                                  if kind not in SCENE_TYPES and str(kind).startswith(str(AFF))))
         support = _single(graph, node, AFF.restsOn, source, where)
         if support is not None and support not in ids:
             raise SceneError(f"{source}: {where} rests on {_iri_tail(support)!r}, which is not an aff:SceneObject")
         objects.append(SceneObject(
             ids[node], _text(_single(graph, node, RDFS.label, source, where), RDFS.label, source, where),
             ids.get(support), node in hands,
-            _text(_single(graph, node, RDFS.comment, source, where), RDFS.comment, source, where)))
+            _text(_single(graph, node, RDFS.comment, source, where), RDFS.comment, source, where), categories, facts))
     touching = []
     for a, b in graph.subject_objects(AFF.touches):
         for end in (a, b):

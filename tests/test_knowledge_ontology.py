@@ -16,6 +16,7 @@ from rdflib.namespace import OWL, RDF, RDFS
 from conftest import ROOT
 from reasoner import queries
 from reasoner.knowledge import DEFAULT_ONTOLOGY
+from reasoner.object_knowledge import knowledge_module
 from reasoner.vocabulary import AFF, local_name
 
 #: The seven actions Table 2 marks "n" and the two Table 1 additions that need knowledge too.
@@ -198,34 +199,6 @@ def scene_graph(types: dict, facts=()) -> Graph:
     g.add((different, RDF.type, OWL.AllDifferent))
     g.add((different, OWL.distinctMembers, members))
     return g
-
-
-def knowledge_module(g: Graph) -> Graph:
-    """The part of an ontology-and-scene graph that the knowledge layer reasons with: the categories, the object
-    relations, touching and the scene vocabulary, the scene's objects and their distinctness, each with the blank
-    nodes (restrictions, lists) it refers to; labels and comments left out. The action individuals share no term
-    with it, and HermiT realizes a scene against it in about two seconds where the whole ontology, with its 1,600
-    individuals of event chains, takes minutes once complement classes are asked (docs/knowledge.md)."""
-    terms = (set(g.transitive_subjects(RDFS.subClassOf, AFF.PhysicalObject))
-             | set(g.transitive_subjects(RDFS.subPropertyOf, AFF.touches))
-             | set(g.transitive_subjects(RDFS.subPropertyOf, AFF.objectRelation))
-             | {AFF.SceneObject, AFF.Hand, AFF.objectId}
-             | set(g.subjects(RDF.type, AFF.SceneObject)) | set(g.subjects(RDF.type, OWL.AllDifferent)))
-    module = Graph()
-    for ontology in g.subjects(RDF.type, OWL.Ontology):
-        module.add((ontology, RDF.type, OWL.Ontology))
-    pending, seen = list(terms), set()
-    while pending:
-        subject = pending.pop()
-        if subject in seen:
-            continue
-        seen.add(subject)
-        for p, o in g.predicate_objects(subject):
-            if p not in (RDFS.label, RDFS.comment):
-                module.add((subject, p, o))
-                if isinstance(o, BNode):
-                    pending.append(o)
-    return module
 
 
 def write(g: Graph, path: Path) -> Path:
