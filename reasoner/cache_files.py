@@ -26,9 +26,9 @@ def content_digest(key: str, payload) -> str:
     return hashlib.sha256((key + "\n" + text).encode("utf-8")).hexdigest()
 
 
-def read_entry(path: Path | None, key: str | None):
-    """The payload of the entry at ``path`` written for ``key``, or None when there is none or it is not what
-    write_entry writes (not JSON of the right shape, larger than MAX_CACHE_BYTES, a digest that is not its
+def read_entry(path: Path | None, key: str | None, name: str = "payload", max_bytes: int = MAX_CACHE_BYTES):
+    """The content (under ``name``) of the entry at ``path`` written for ``key``, or None when there is none or it is
+    not what write_entry writes (not JSON of the right shape, larger than ``max_bytes``, a digest that is not its
     content's)."""
     if path is None or key is None:
         return None
@@ -36,21 +36,22 @@ def read_entry(path: Path | None, key: str | None):
         handle = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO put in its place must not block
         with os.fdopen(handle, "rb") as file:
             status = os.fstat(handle)
-            if not stat.S_ISREG(status.st_mode) or status.st_size > MAX_CACHE_BYTES:
+            if not stat.S_ISREG(status.st_mode) or status.st_size > max_bytes:
                 return None
-            data = json.loads(file.read(MAX_CACHE_BYTES + 1).decode("utf-8"))
-        if not isinstance(data, dict) or set(data) != {"digest", "payload"}:
+            data = json.loads(file.read(max_bytes + 1).decode("utf-8"))
+        if not isinstance(data, dict) or set(data) != {"digest", name}:
             return None
-        if data["digest"] != content_digest(key, data["payload"]):
+        if data["digest"] != content_digest(key, data[name]):
             return None
     except (OSError, ValueError, RecursionError):
         return None
-    return data["payload"]
+    return data[name]
 
 
-def write_entry(path: Path | None, key: str | None, payload) -> None:
-    """Write the entry through a temporary file created exclusively (never through a link another user left), then
-    put it in place in one step; without a writable cache directory nothing is written."""
+def write_entry(path: Path | None, key: str | None, payload, name: str = "payload") -> None:
+    """Write the entry (``payload`` under ``name``, with its digest) through a temporary file created exclusively
+    (never through a link another user left), then put it in place in one step; without a writable cache directory
+    nothing is written."""
     if path is None or key is None:
         return
     temporary = None
@@ -58,7 +59,8 @@ def write_entry(path: Path | None, key: str | None, payload) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
         with os.fdopen(handle, "w", encoding="utf-8") as file:
-            json.dump({"digest": content_digest(key, payload), "payload": payload}, file, ensure_ascii=False)
+            json.dump({"digest": content_digest(key, payload), name: payload}, file, ensure_ascii=False,
+                      allow_nan=False)
         os.replace(temporary, path)
         temporary = None
     except (OSError, ValueError):

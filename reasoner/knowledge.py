@@ -9,10 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
-import stat
-import tempfile
 import threading
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
@@ -23,6 +20,7 @@ from rdflib.namespace import OWL, RDF, XSD
 
 from . import queries
 from .bindings import binding_order
+from .cache_files import cache_root, content_digest, read_entry, write_entry
 from .errors import OntologyError
 from .inputs import first_line, input_file, quiet_rdflib, shown
 from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform, transform_problem
@@ -80,7 +78,7 @@ def load_knowledge_base(path: str | Path | None = None, cache: bool = True) -> K
 
 
 #: The code whose change changes what is read from an ontology: a cache entry is keyed by it too.
-_READING_CODE = ("knowledge.py", "model.py", "vocabulary.py", "rdfxml.py", "bindings.py")
+_READING_CODE = ("knowledge.py", "model.py", "vocabulary.py", "rdfxml.py", "bindings.py", "cache_files.py")
 CACHE_VERSION = 6  # raise when the cache file's form changes
 #: Largest cache entry read, in bytes (the shipped ontology's is about 100 KB).
 MAX_CACHE_BYTES = 16 * 2**20
@@ -105,67 +103,32 @@ def _cache_key(path: Path) -> str | None:
 
 
 def _cache_file(key: str) -> Path:
-    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "affordances"
-    return root / f"actions-{CACHE_VERSION}-{key[:32]}.json"
+    return cache_root() / f"actions-{CACHE_VERSION}-{key[:32]}.json"
 
 
-def _content_digest(key: str, actions: list) -> str:
-    """The digest a cache entry carries: of the entry's key and of its actions in canonical JSON."""
-    text = json.dumps(actions, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False)
-    return hashlib.sha256((key + "\n" + text).encode("utf-8")).hexdigest()
+_content_digest = content_digest  # the digest an entry carries (reasoner.cache_files)
 
 
 def _read_cache(cache_file: Path | None, key: str | None) -> tuple[ActionDefinition, ...] | None:
     """The actions a cache file holds, or None when there is none or it is not what _write_cache writes: not JSON of
     the right shape, larger than MAX_CACHE_BYTES, a digest that is not its content's, or definitions that fail the
     ontology's checks. Whatever is wrong, the ontology is read afresh."""
-    if cache_file is None:
+    listed = read_entry(cache_file, key, "actions", MAX_CACHE_BYTES)
+    if listed is None:
         return None
     try:
-        handle = os.open(cache_file, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO put in its place must not block
-        with os.fdopen(handle, "rb") as file:
-            status = os.fstat(handle)
-            if not stat.S_ISREG(status.st_mode) or status.st_size > MAX_CACHE_BYTES:
-                return None
-            data = json.loads(file.read(MAX_CACHE_BYTES + 1).decode("utf-8"))
-        if not isinstance(data, dict) or set(data) != {"digest", "actions"}:
-            return None
-        if data["digest"] != _content_digest(key, data["actions"]):
-            return None
-        actions = tuple(_action_from_dict(item) for item in _listed(data["actions"]))
+        actions = tuple(_action_from_dict(item) for item in _listed(listed))
         check_definitions(actions, str(cache_file))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):  # OntologyError included
+    except (ValueError, KeyError, TypeError, AttributeError, RecursionError):  # OntologyError included
         return None
     return actions
 
 
 def _write_cache(cache_file: Path | None, key: str | None, actions: tuple[ActionDefinition, ...]) -> None:
-    """Write the cache entry through a temporary file of its own (created exclusively: never through a link another
-    user left), then put it in place in one step, so that a reader sees a whole entry or none."""
-    if cache_file is None:
-        return
-    temporary = None
-    try:
-        cache_file.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=cache_file.name + ".", suffix=".tmp", dir=cache_file.parent)
-        with os.fdopen(handle, "w", encoding="utf-8") as file:
-            file.write(_cache_text(key, actions))
-        os.replace(temporary, cache_file)
-        temporary = None
-    except (OSError, ValueError):
-        pass  # no writable cache directory: every run reads the ontology afresh
-    finally:
-        if temporary is not None:
-            try:
-                os.unlink(temporary)
-            except OSError:
-                pass
-
-
-def _cache_text(key: str, actions: tuple[ActionDefinition, ...]) -> str:
-    """The JSON a cache file holds: the actions as lists and dicts (a frozenset as a sorted list) and their digest."""
+    """Write the cache entry: the actions as lists and dicts (a frozenset as a sorted list) with their digest,
+    through reasoner.cache_files (a reader sees a whole entry or none)."""
     listed = json.loads(json.dumps([asdict(action) for action in actions], default=sorted, allow_nan=False))
-    return json.dumps({"digest": _content_digest(key, listed), "actions": listed}, allow_nan=False)
+    write_entry(cache_file, key, listed, "actions")
 
 
 def _action_from_dict(item: dict) -> ActionDefinition:
