@@ -207,14 +207,20 @@ def _check_object(obj, source: str) -> None:
         _check_text(fact.target, f"object {obj.id!r}: a fact's target", source, NOT_NAME)
 
 
+def facts_to_json(facts) -> list:
+    """Facts in the JSON form of a scene object's ``facts``."""
+    return [(["not"] if fact.negated else []) + [fact.relation, {"some": fact.target} if fact.some else fact.target]
+            for fact in facts]
+
+
 def _fact_text(fact: Fact) -> str:
     """A fact as the JSON form writes it, for messages."""
     target = f'{{"some": {fact.target!r}}}' if fact.some else repr(fact.target)
     return f"[{'not, ' if fact.negated else ''}{fact.relation!r}, {target}]"
 
 
-def _categories_from_json(value, where: str) -> tuple[str, ...]:
-    """The ``category`` field: one name or a list of names."""
+def categories_from_json(value, where: str) -> tuple[str, ...]:
+    """The ``category`` field of a scene object: one name or a list of names; SceneError naming ``where``."""
     names = [value] if isinstance(value, str) else value
     if not isinstance(names, list) or not all(isinstance(name, str) for name in names):
         raise SceneError(f"{where}: 'category' must be a category name or a list of them")
@@ -223,8 +229,9 @@ def _categories_from_json(value, where: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _facts_from_json(value, where: str) -> tuple[Fact, ...]:
-    """The ``facts`` field: a list of [relation, id], [relation, {"some": category}], each possibly after "not"."""
+def facts_from_json(value, where: str) -> tuple[Fact, ...]:
+    """The ``facts`` field of a scene object: a list of [relation, id], [relation, {"some": category}], each possibly
+    after "not"; SceneError naming ``where``."""
     if not isinstance(value, list):
         raise SceneError(f"{where}: 'facts' must be a list of facts")
     if len(value) > MAX_KNOWLEDGE:
@@ -327,8 +334,8 @@ def scene_from_dict(data, source: str = "scene", default_name: str = "scene") ->
         where = f"{source}: object {reprlib.repr(name)}"
         built.append(SceneObject(item["id"], item.get("label"), item.get("on"), item.get("hand", False),
                                  item.get("comment"),
-                                 _categories_from_json(item["category"], where) if "category" in item else (),
-                                 _facts_from_json(item["facts"], where) if "facts" in item else ()))
+                                 categories_from_json(item["category"], where) if "category" in item else (),
+                                 facts_from_json(item["facts"], where) if "facts" in item else ()))
     for key in ("name", "comment", "clouds"):
         if key in data and not isinstance(data[key], str):
             raise SceneError(f"{source}: {key!r} must be a string")
@@ -358,8 +365,7 @@ def scene_to_dict(scene: Scene) -> dict:
         if obj.categories:
             item["category"] = list(obj.categories)
         if obj.facts:
-            item["facts"] = [(["not"] if fact.negated else []) + [fact.relation, {"some": fact.target} if fact.some
-                                                                   else fact.target] for fact in obj.facts]
+            item["facts"] = facts_to_json(obj.facts)
         objects.append(item)
     supports = {tuple(sorted((obj.id, obj.on))) for obj in scene.objects if obj.on}
     data = {"name": scene.name, "objects": objects,

@@ -33,6 +33,10 @@ from sim.world.contacts import TOUCH_DISTANCE
 #: pushes of the paper's scenes and of push_together.json succeed alike from 45 to 60 degrees (at 30 the palm's end
 #: meets scene 2's green plate, at 40 the apple rolls off it).
 SIDE_TILT = math.radians(50.0)
+#: How far (m) the pads reach past the TCP along tool z (lwr4plus.urdf: 4 cm pads centred on it), and the gap (m)
+#: their tips keep above a grasped object's bottom, so that the fingers never meet what it is put down on.
+PAD_REACH = 0.02
+GRASP_CLEARANCE = 0.005
 #: Quarter turn about tool z: R @ QUARTER turns the fingers' closing axis by 90 degrees.
 QUARTER = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
@@ -47,6 +51,15 @@ def hand_contacts(arm: Arm, body: int, distance: float = TOUCH_DISTANCE) -> list
 def hand_touches(arm: Arm, body: int, distance: float = TOUCH_DISTANCE) -> bool:
     """Whether any link of the arm but its base is at most ``distance`` metres from ``body`` (or in it)."""
     return bool(hand_contacts(arm, body, distance))
+
+
+def grasp_raise(rotation: np.ndarray, grasp_target: Sequence[float], bottom: float) -> float:
+    """How far (m, up) to raise a grasp from above whose TCP would go to ``grasp_target`` (world frame) so that the
+    pads' tips (PAD_REACH along tool z of ``rotation``) stay GRASP_CLEARANCE above the object's ``bottom`` (its
+    lowest height, m): zero for an object taller than the pads, about 2.5 cm less its half height for a flat one (a
+    lid), which the pads then hold by its upper part."""
+    tip = float(np.asarray(grasp_target, dtype=float)[2] + PAD_REACH * np.asarray(rotation, dtype=float)[2, 2])
+    return max(0.0, bottom + GRASP_CLEARANCE - tip)
 
 
 def above_rotations(rotation: Sequence[Sequence[float]]) -> tuple[np.ndarray, ...]:

@@ -104,6 +104,8 @@ class Motion:
             self.straight(tcp_pose(self.arm)[0] + np.array(step.translation), CONTACT_SPEED)
             return
         target = np.array(step.target) + self.moved(primitive.object)
+        if primitive.object == self.main:
+            target[2] += self.plan.raised  # the pads above a flat main's bottom (sim.execution.hand.grasp_raise)
         if self.side and direction == "object":
             self.guarded(target, lambda: hand_touches(self.arm, self.body(primitive.object)),
                          f"{primitive.text}: the hand reached the centre of {primitive.object} without touching it")

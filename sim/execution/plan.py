@@ -22,12 +22,12 @@ import pybullet as p
 
 from geometry.directions.grounding import ground_primitives
 from reasoner.analysis import analyse
-from reasoner.errors import CloudError, SimulationError
+from reasoner.errors import CloudError, SceneError, SimulationError
 from reasoner.grounding import GroundedStep
 from reasoner.knowledge import KnowledgeBase
 from reasoner.model import ActionDefinition
 from reasoner.results import ActionVerdict, Analysis
-from reasoner.scene import Scene, scene_from_dict
+from reasoner.scene import Scene, make_scene, scene_from_dict
 from reasoner.vocabulary import PERMITTED
 from sim.camera import Frame, camera_pose, frame_files, render_frame, write_frame
 from sim.robot.arm import READY, Arm, pose_distance, solve_ik, tcp_pose
@@ -36,7 +36,7 @@ from sim.world.contacts import contact_graph
 from sim.world.simscene import TABLE_ID, SimScene
 
 from .clouds import simulator_clouds
-from .hand import above_rotations, side_rotations
+from .hand import above_rotations, grasp_raise, side_rotations
 
 SOURCES = ("simulator", "camera")
 #: Clearance (m) the open hand must keep from everything but the main object at the poses that reach it.
@@ -69,7 +69,8 @@ class Plan:
     """An execution prepared: the ``action``, the ``entry`` (its permitted binding) chosen with a ``choice`` note
     (None when it was the only one), the ``source`` of the ``scene_graph`` and clouds, the ``grounded`` primitives
     (one GroundedStep each), the hand ``rotation`` (3, 3) for the whole action, every body's ``positions`` at the
-    grounding (for tracking), the ``frame`` the camera source perceived, and the seconds each stage took."""
+    grounding (for tracking), the ``frame`` the camera source perceived, the seconds each stage took, and how far
+    (m) every move to the main is ``raised`` so that the pads keep above a flat object's bottom (``grasp_raise``)."""
 
     action: ActionDefinition
     entry: ActionVerdict
@@ -83,6 +84,7 @@ class Plan:
     frame: Frame | None
     timings: dict
     seed: int = 0
+    raised: float = 0.0
 
 
 def prepare(world: World, kb: KnowledgeBase, action: str, main: str, primary: str | None = None,
@@ -108,11 +110,27 @@ def prepare(world: World, kb: KnowledgeBase, action: str, main: str, primary: st
     timings["grounding"] = time.perf_counter() - start
     start = time.perf_counter()
     rotation = hand_rotation(world, definition, entry, grounded, seed)
+    raised = _grasp_raise(definition, entry, grounded, rotation, object_clouds)
     timings["reach"] = time.perf_counter() - start
     positions = {name: p.getBasePositionAndOrientation(body, physicsClientId=world.client)[0]
                  for name, body in world.bodies.items()}
     return Plan(definition, entry, choice, clouds, graph, analysis, grounded,
-                tuple(tuple(float(v) for v in row) for row in rotation), positions, frame, timings, seed)
+                tuple(tuple(float(v) for v in row) for row in rotation), positions, frame, timings, seed, raised)
+
+
+def _grasp_raise(action: ActionDefinition, entry: ActionVerdict, grounded: tuple[GroundedStep, ...],
+                 rotation: np.ndarray, clouds: dict) -> float:
+    """How far the moves to the main are raised for its grasp (``sim.execution.hand.grasp_raise``, the main's
+    bottom from its cloud); zero for an action that grasps nothing or comes from the side."""
+    main = entry.bindings["main"]
+    if action.approach == "side" or main not in clouds or not any(p.name == "grasp" for p in entry.primitives):
+        return 0.0
+    at_main = [step for primitive, step in zip(entry.primitives, grounded)
+               if primitive.object == main and step.target is not None
+               and (primitive.transform is None or primitive.transform.direction == "object")]
+    if not at_main:
+        return 0.0
+    return grasp_raise(rotation, at_main[0].target, float(np.asarray(clouds[main])[:, 2].min()))
 
 
 def _preferred(world: World, approach: str) -> np.ndarray:
@@ -128,7 +146,22 @@ def simulator_source(world: World, seed: int) -> tuple[Scene, dict, None]:
     """The settled simulation's contact graph (the reasoner's Scene) and its objects' sampled shapes."""
     labels = {obj.id: obj.label for obj in world.scene.objects}
     graph = scene_from_dict(contact_graph(world.client, world.bodies, world.scene.name, labels))
-    return graph, simulator_clouds(world.client, world.bodies, seed), None
+    return with_knowledge(graph, world.scene), simulator_clouds(world.client, world.bodies, seed), None
+
+
+def with_knowledge(graph: Scene, scene: SimScene) -> Scene:
+    """The scene graph with the object knowledge the simulation scene states (its objects' categories and facts), as
+    a robot's object recognition would add it to what it sees; an object the graph lacks gets none."""
+    stated = {obj.id: obj for obj in scene.objects if obj.categories or obj.facts}
+    if not stated:
+        return graph
+    objects = [replace(obj, categories=stated[obj.id].categories, facts=stated[obj.id].facts) if obj.id in stated
+               else obj for obj in graph.objects]
+    try:
+        return make_scene(graph.name, objects, graph.touching, graph.comment, graph.clouds, f"scene {graph.name!r}")
+    except SceneError as error:  # a fact naming an object perception did not find
+        raise SimulationError(f"the object knowledge of the simulation scene does not fit its scene graph: {error}"
+                              ) from None
 
 
 def camera_source(world: World, seed: int) -> tuple[Scene, dict, Frame]:
@@ -145,7 +178,7 @@ def camera_source(world: World, seed: int) -> tuple[Scene, dict, Frame]:
                                           files["intrinsics"], files["colour"])
         except CloudError as error:
             raise SimulationError(f"the camera's frame cannot be perceived: {error}") from None
-    return replace(perception.scene, name=world.scene.name), perception.clouds, frame
+    return with_knowledge(replace(perception.scene, name=world.scene.name), world.scene), perception.clouds, frame
 
 
 def camera_frame(world: World, seed: int | None = 0) -> Frame:

@@ -14,9 +14,9 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-from reasoner.errors import SimulationError
+from reasoner.errors import SceneError, SimulationError
 from reasoner.inputs import input_file, read_json, shown
-from reasoner.scene import HAND_ID, NOT_NAME, NOT_TEXT
+from reasoner.scene import HAND_ID, NOT_NAME, NOT_TEXT, categories_from_json, facts_from_json, facts_to_json
 from reasoner.vocabulary import NAME_PATTERN, NAME_RULE
 
 #: The id of the table, which every scene has and no object may take.
@@ -31,7 +31,8 @@ MESH_SUFFIXES = (".obj",)
 QUATERNION_TOLERANCE = 1e-3
 
 SCENE_FIELDS = {"name", "comment", "table", "camera", "robot", "objects"}
-OBJECT_FIELDS = {"id", "label", "shape", "size", "pose", "colour", "mass", "friction", "fixed", "mesh", "comment"}
+OBJECT_FIELDS = {"id", "label", "shape", "size", "pose", "colour", "mass", "friction", "fixed", "mesh", "comment",
+                 "category", "facts"}
 OBJECT_REQUIRED = ("id", "shape", "size", "pose", "mass")
 POSE_FIELDS = {"position", "orientation"}
 TABLE_FIELDS = {"size", "centre", "colour", "friction", "comment"}
@@ -65,6 +66,8 @@ class SimObject:
     fixed: bool = False
     mesh: str | None = None
     comment: str | None = None
+    categories: tuple[str, ...] = ()
+    facts: tuple = ()  # reasoner.scene.Fact values
 
 
 @dataclass(frozen=True)
@@ -179,7 +182,17 @@ def _object(item, index: int, source: str, base: Path) -> SimObject:
         colour=_colour(item["colour"], where) if "colour" in item else SimObject.colour,
         friction=_friction(item["friction"], where) if "friction" in item else SimObject.friction,
         fixed=_flag(item.get("fixed", False), f"{where}: 'fixed'"), mesh=mesh,
-        comment=_optional_text(item, "comment", where))
+        comment=_optional_text(item, "comment", where), **_knowledge(item, where))
+
+
+def _knowledge(item: dict, where: str) -> dict:
+    """An object's knowledge, ``category`` and ``facts`` as the reasoner's scene format has them (checked against
+    the ontology when an analysis reads them)."""
+    try:
+        return {"categories": categories_from_json(item["category"], where) if "category" in item else (),
+                "facts": facts_from_json(item["facts"], where) if "facts" in item else ()}
+    except SceneError as error:
+        raise SimulationError(str(error)) from None
 
 
 def _table(item, where: str) -> Table:
@@ -364,7 +377,8 @@ def sim_scene_to_dict(scene: SimScene) -> dict:
         item = {"id": obj.id, **({} if obj.label is None else {"label": obj.label}), "shape": obj.shape,
                 "size": list(obj.size), "pose": pose(obj.pose), "colour": list(obj.colour), "mass": obj.mass,
                 "friction": obj.friction, "fixed": obj.fixed, **({} if obj.mesh is None else {"mesh": obj.mesh}),
-                **comment(obj.comment)}
+                **comment(obj.comment), **({"category": list(obj.categories)} if obj.categories else {}),
+                **({"facts": facts_to_json(obj.facts)} if obj.facts else {})}
         objects.append(item)
     table = scene.table
     camera = scene.camera

@@ -23,7 +23,8 @@ SIM = SCENES / "sim"
 
 #: The required executions: (scene file, action, main, primary, secondary). Push, pick and place and put on top as
 #: in the paper's Fig. 11, push apart and take down, each on an instance of the paper's scenes that Table 2 permits;
-#: push together, which Table 2 denies in every column, on a scene of our own (docs/sim.md, execution).
+#: push together, which Table 2 denies in every column, on a scene of our own (docs/sim.md, execution); and uncover by
+#: pick and place, which needs object knowledge: the lid of uncover.json is known to cover its jar.
 REQUIRED = {
     "push_orange": ("scene3.json", "push", "orange", None, None),
     "push_apple": ("scene2.json", "push", "apple", None, None),
@@ -32,6 +33,7 @@ REQUIRED = {
     "push_apart": ("scene2.json", "push_apart", "apple", "yellow_pedestal", None),
     "take_down": ("scene3.json", "take_down", "orange", None, None),
     "push_together": ("push_together.json", "push_together", "box", None, "block"),
+    "uncover_by_pick_and_place": ("uncover.json", "uncover_by_pick_and_place", "lid", "jar", "table"),
 }
 
 
@@ -95,6 +97,19 @@ def test_a_denied_action_is_refused_before_any_motion(kb):
         assert refused.value.reasons and _poses(world) == before
         assert [s[0] for s in p.getJointStates(world.arm.body, world.arm.joints,
                                                physicsClientId=world.client)] == arm
+
+
+def test_without_its_knowledge_the_lid_is_not_lifted_off_and_with_it_the_pads_keep_above_its_bottom(kb):
+    scene = read_sim_scene(SIM / "uncover.json")
+    unknown = dataclasses.replace(scene, objects=tuple(dataclasses.replace(obj, categories=(), facts=())
+                                                       for obj in scene.objects))
+    with open_world(unknown) as world:
+        with pytest.raises(ActionRefused, match="needs knowledge"):
+            prepare(world, kb, "uncover_by_pick_and_place", "lid", "jar", "table")
+    with open_world(scene) as world:
+        plan = prepare(world, kb, "uncover_by_pick_and_place", "lid", "jar", "table")
+    grasp_height = plan.grounded[1].target[2] + plan.raised  # the TCP when the fingers close on the 2 cm lid
+    assert plan.raised > 0 and grasp_height - 0.02 >= 0.10 + 0.005 - 1e-3  # pad tips above the lid's bottom (10 cm)
 
 
 def test_an_object_put_in_the_hands_way_after_grounding_fails_the_execution(kb):
