@@ -4,7 +4,6 @@ register under the entry-point group ``afford.commands`` (each a function ``regi
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
@@ -12,6 +11,7 @@ from importlib.metadata import entry_points
 
 from .errors import AffordanceError, OutputError, QueryError, one_line
 from .inputs import input_file, output_file, shown
+from .result_formats import FORMATS
 from .text_table import format_table
 
 EXIT_BAD_INPUT = 2
@@ -109,7 +109,9 @@ def _built_in_parser():
     sparql.add_argument("scene", help="scene file (.json or .ttl)")
     sparql.add_argument("query", help="SPARQL 1.1 query file (.rq)")
     _ontology_option(sparql)
-    sparql.add_argument("--format", choices=("table", "csv"), default="table", help="output format (default table)")
+    sparql.add_argument("--format", choices=FORMATS, default=None,
+                        help="rows and yes-no answers: table (default), json, xml, csv or tsv (the W3C SPARQL 1.1 "
+                             "results formats); graphs (construct, describe): turtle (default) or ntriples")
     sparql.add_argument("--timeout", default=None, metavar="SECONDS",
                         help="end the query after this many seconds (default 60; 0: no limit)")
     sparql.set_defaults(run=run_sparql)
@@ -198,7 +200,7 @@ def _print_grounding(entry, grounding) -> None:
 
 
 def run_sparql(args) -> int:
-    """afford sparql: the rows of a query over ontology, scene and affordances, as a table or CSV; the query ends
+    """afford sparql: the answer of a query over ontology, scene and affordances, in --format; the query ends
     after --timeout seconds (60 by default)."""
     from .affordance_graph import full_graph
     from .knowledge import load_knowledge_base
@@ -230,47 +232,33 @@ def _seconds(given: str | None, default: float) -> float:
     return seconds
 
 
-def sparql_text(text: str, graph, source: str, form: str = "table") -> str:
-    """What ``afford sparql`` prints for the query ``text`` over ``graph``: true or false for a yes-no query, Turtle
-    for a graph, rows as a table or CSV for a query of rows. Blank nodes are labelled by their order in the
-    output (_:b1, _:b2, ...), so that the same query prints the same text on every run (rdflib draws their labels
-    at random)."""
-    import io
+def sparql_text(text: str, graph, source: str, form: str | None = None) -> str:
+    """What ``afford sparql`` prints for the query ``text`` over ``graph`` in the format ``form`` (see
+    reasoner.result_formats: rows as a table, JSON, XML, CSV or TSV; a yes-no answer in each; a graph as Turtle or
+    N-Triples; None: table, or Turtle for a graph). The same query over the same graph prints the same bytes on
+    every run."""
+    from . import result_formats as formats
+    from .queries import evaluate, parse_user_query
 
-    from rdflib.compare import to_canonical_graph
-
-    from .queries import run_text
-    from .rdfxml import relabel_blank_nodes
-
-    result = run_text(text, graph, source)
+    query = parse_user_query(text, source)
+    kind = query.algebra.name.replace("Query", "").upper()  # SelectQuery, AskQuery, ConstructQuery, DescribeQuery
+    form = formats.check_format(kind, form, source)  # before the work
+    result = evaluate(query, graph, source)
     if result.type == "ASK":
-        return "true\n" if result.askAnswer else "false\n"
+        return formats.write_boolean(bool(result.askAnswer), form)
     if result.type != "SELECT":
-        # blank nodes made by the query's template come in an order that Python's hashing decides: label them by
-        # the graph's structure (rdflib's canonical labelling), and the serializer's sorting does the rest
-        found = relabel_blank_nodes(to_canonical_graph(result.graph), ordered=True)
-        for prefix, namespace in graph.namespaces():  # the prefixes of the queried graph (aff:, scene: ...)
-            found.bind(prefix, namespace, override=False)
-        return found.serialize(format="turtle")
-    header = [str(v) for v in result.vars]
-    labels: dict = {}
-    rows = [tuple("" if value is None else _short(value, graph, labels) for value in row) for row in result]
-    if form == "csv":
-        out = io.StringIO()
-        writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(header)
-        writer.writerows(rows)
-        return out.getvalue()
-    return format_table(header, rows) + "\n"
+        return formats.write_graph(result.graph, form, graph.namespaces())  # the queried graph's prefixes
+    rows = formats.rows_of(result, formats.orders_its_rows(query.algebra))
+    return formats.write_rows(rows, form, lambda term: _short(term, graph))
 
 
-def _short(value, graph, labels: dict) -> str:
-    """A term as text: IRIs as prefixed names where a prefix is bound, literals as their lexical form, blank nodes
-    as _:b1, _:b2, ... in the order they come (``labels`` holds the ones given)."""
+def _short(value, graph) -> str:
+    """A term as the table shows it: IRIs as prefixed names where a prefix is bound, literals as their lexical
+    form, blank nodes as _:b1, _:b2, ... (as labelled in order)."""
     from rdflib import BNode, URIRef
 
     if isinstance(value, BNode):
-        return labels.setdefault(value, f"_:b{len(labels) + 1}")
+        return f"_:{value}"
     if isinstance(value, URIRef):
         try:
             return graph.namespace_manager.normalizeUri(value)

@@ -64,14 +64,26 @@ def run_text(text: str, graph: Graph, source: str = "query"):
     """Parse and run a user's SPARQL query text over ``graph``, all its rows fetched; raise QueryError naming the
     problem. A query with a SERVICE clause is refused: it would send requests to whatever endpoint it names. No time
     limit here: see :func:`with_time_limit`."""
-    with quiet_rdflib(), SPARQL_LOCK:  # rdflib would log a traceback for a literal such as "2020-13-45"^^xsd:date
+    return evaluate(parse_user_query(text, source), graph, source)
+
+
+def parse_user_query(text: str, source: str = "query") -> Query:
+    """A user's SPARQL query text parsed (rdflib's algebra); raise QueryError when it does not parse or calls
+    another endpoint (SERVICE)."""
+    with quiet_rdflib(), SPARQL_LOCK:
         try:
             query = prepareQuery(text, initNs=NAMESPACES)
         except Exception as error:  # pyparsing raises its own exception types
             raise QueryError(f"{source}: not a valid SPARQL query ({first_line(error)})") from None
-        if _calls_a_service(query.algebra):
-            raise QueryError(f"{source}: the query calls another endpoint (SERVICE), which afford does not do; it "
-                             "queries the scene's own graph")
+    if _calls_a_service(query.algebra):
+        raise QueryError(f"{source}: the query calls another endpoint (SERVICE), which afford does not do; it "
+                         "queries the scene's own graph")
+    return query
+
+
+def evaluate(query: Query, graph: Graph, source: str = "query"):
+    """Run the parsed user query ``query`` over ``graph``, all its rows fetched; raise QueryError when it fails."""
+    with quiet_rdflib(), SPARQL_LOCK:  # rdflib would log a traceback for a literal such as "2020-13-45"^^xsd:date
         try:
             result = graph.query(query)
             if result.type == "SELECT":

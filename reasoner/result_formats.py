@@ -1,0 +1,168 @@
+"""The answer of a user's SPARQL query as ``afford sparql`` prints it: rows in the W3C SPARQL 1.1 Query Results
+formats (JSON, XML, CSV, TSV) or as a table for people, a yes-no answer in each of them, and the graph of a
+CONSTRUCT or DESCRIBE query as RDF (Turtle, N-Triples). The same answer gives the same bytes on every run:
+
+- rows keep the engine's order when the query orders them (ORDER BY at its top); otherwise they are sorted by
+  their terms (SPARQL leaves their order open), blank nodes counting alike;
+- blank nodes are labelled b1, b2, ... in the order they are written (engines draw their labels at random);
+- a graph's blank nodes are labelled by its structure (rdflib's canonical labelling), its triples sorted.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import pyoxigraph
+from rdflib import BNode, Graph, Literal, URIRef, Variable
+from rdflib.compare import to_canonical_graph
+from rdflib.plugins.sparql.parserutils import CompValue
+from rdflib.plugins.sparql.results.jsonresults import termToJSON
+from rdflib.query import Result
+
+from .errors import QueryError
+from .rdfxml import relabel_blank_nodes
+from .text_table import format_table
+
+#: Formats of rows and of yes-no answers (SELECT, ASK); ``table`` is for people, the others are the W3C's.
+ROW_FORMATS = ("table", "json", "xml", "csv", "tsv")
+#: Formats of graphs (CONSTRUCT, DESCRIBE).
+GRAPH_FORMATS = ("turtle", "ntriples")
+FORMATS = ROW_FORMATS + GRAPH_FORMATS
+_RDFLIB_GRAPH_FORMATS = {"turtle": "turtle", "ntriples": "nt"}
+_XSD_STRING = "http://www.w3.org/2001/XMLSchema#string"
+
+
+@dataclass(frozen=True)
+class Rows:
+    """The rows of a select answer: variable names, and per row one term or None (unbound) per variable."""
+
+    variables: tuple[str, ...]
+    rows: tuple[tuple[object, ...], ...]
+
+
+def check_format(kind: str, form: str | None, source: str) -> str:
+    """The format to write an answer of ``kind`` in (the query's form in capitals, as rdflib's ``Result.type``):
+    ``form``, or table (rows, yes-no) or turtle (graphs) when none is given; raise QueryError for a format of the
+    other kind."""
+    rows = kind in ("SELECT", "ASK")
+    if form is None:
+        return "table" if rows else "turtle"
+    if form not in FORMATS:
+        raise QueryError(f"--format: unknown format {form!r} (one of {', '.join(FORMATS)})")
+    if rows and form in GRAPH_FORMATS:
+        raise QueryError(f"{source}: --format {form} writes RDF, the answer of a construct or describe query; this "
+                         f"{kind} query's answer is written as {', '.join(ROW_FORMATS[:-1])} or {ROW_FORMATS[-1]}")
+    if not rows and form not in GRAPH_FORMATS:
+        raise QueryError(f"{source}: this {kind} query's answer is a graph, written as {' or '.join(GRAPH_FORMATS)}, "
+                         f"not {form}")
+    return form
+
+
+def orders_its_rows(algebra) -> bool:
+    """Whether a parsed query (rdflib's algebra) orders its rows: an ORDER BY under its slice, DISTINCT and
+    projection (one inside a subquery orders nothing of the answer)."""
+    node = algebra
+    while isinstance(node, CompValue) and node.name in ("SelectQuery", "Slice", "Distinct", "Reduced", "Project"):
+        node = node.get("p")
+    return isinstance(node, CompValue) and node.name == "OrderBy"
+
+
+def rows_of(result: Result, ordered: bool) -> Rows:
+    """The rows of rdflib's select ``result``: in its order when ``ordered``, else sorted by their terms; blank nodes
+    relabelled b1, b2, ... in the order they come."""
+    variables = tuple(str(v) for v in result.vars)
+    rows = [tuple(row) for row in result]
+    if not ordered:
+        rows.sort(key=lambda row: tuple(_sort_key(term) for term in row))
+    labels: dict = {}
+
+    def label(term):
+        return labels.setdefault(term, BNode(f"b{len(labels) + 1}")) if isinstance(term, BNode) else term
+
+    return Rows(variables, tuple(tuple(label(term) for term in row) for row in rows))
+
+
+def _sort_key(term) -> tuple:
+    """A total order on terms (unbound, blank node, IRI, literal), blank nodes all equal: their labels are drawn at
+    random."""
+    if term is None:
+        return (0, "", "", "")
+    if isinstance(term, BNode):
+        return (1, "", "", "")
+    if isinstance(term, URIRef):
+        return (2, str(term), "", "")
+    return (3, str(term), str(term.datatype or ""), term.language or "")
+
+
+def write_rows(rows: Rows, form: str, shorten=str) -> str:
+    """``rows`` in the row format ``form``; ``shorten`` writes a term for the table (prefixed names)."""
+    if form == "table":
+        cells = [tuple("" if term is None else shorten(term) for term in row) for row in rows.rows]
+        return format_table(rows.variables, cells) + "\n"
+    if form == "json":
+        bindings = [{name: termToJSON(None, term) for name, term in zip(rows.variables, row) if term is not None}
+                    for row in rows.rows]
+        return _json({"head": {"vars": list(rows.variables)}, "results": {"bindings": bindings}})
+    if form == "xml":
+        return _rdflib_result(rows).serialize(format="xml", encoding="utf-8").decode("utf-8") + "\n"
+    if form == "csv":
+        return _rdflib_result(rows).serialize(format="csv", encoding="utf-8").decode("utf-8")
+    if form == "tsv":
+        lines = ["\t".join(f"?{name}" for name in rows.variables)]
+        lines += ["\t".join("" if term is None else _ntriples(term) for term in row) for row in rows.rows]
+        return "\n".join(lines) + "\n"
+    raise QueryError(f"--format {form}: not a format of rows")
+
+
+def write_boolean(answer: bool, form: str) -> str:
+    """The answer of an ask query in the row format ``form``: the W3C's JSON and XML forms; ``true`` or ``false``
+    on one line in CSV, TSV and the table (the CSV and TSV specifications define no yes-no form; Oxigraph writes
+    the word too)."""
+    word = "true" if answer else "false"
+    if form == "json":
+        return _json({"head": {}, "boolean": answer})
+    if form == "xml":
+        result = Result("ASK")
+        result.askAnswer = answer
+        return result.serialize(format="xml", encoding="utf-8").decode("utf-8") + "\n"
+    return word + ("\r\n" if form == "csv" else "\n")
+
+
+def write_graph(graph: Graph, form: str, namespaces=()) -> str:
+    """The graph of a construct or describe answer as Turtle or N-Triples, blank nodes labelled by the graph's
+    structure and triples sorted (N-Triples: line by line), so that the same graph gives the same text; Turtle with the prefixes of
+    ``namespaces`` ((prefix, namespace) pairs)."""
+    found = relabel_blank_nodes(to_canonical_graph(graph), ordered=True)
+    for prefix, namespace in namespaces:
+        found.bind(prefix, namespace, override=False)
+    text = found.serialize(format=_RDFLIB_GRAPH_FORMATS[form])
+    return "".join(sorted(text.splitlines(keepends=True))) if form == "ntriples" else text
+
+
+def _json(value) -> str:
+    return json.dumps(value, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+
+
+def _rdflib_result(rows: Rows) -> Result:
+    """``rows`` as rdflib's Result, for its W3C serializers (XML, CSV: IRIs whole, CRLF line ends)."""
+    result = Result("SELECT")
+    result.vars = [Variable(name) for name in rows.variables]
+    result.bindings = [{Variable(name): term for name, term in zip(rows.variables, row) if term is not None}
+                       for row in rows.rows]
+    return result
+
+
+def _ntriples(term) -> str:
+    """A term in N-Triples form (IRIs in <>, literals quoted with escapes, typed or tagged), as TSV writes it."""
+    if isinstance(term, BNode):
+        return f"_:{term}"
+    if isinstance(term, URIRef):
+        return str(pyoxigraph.NamedNode(str(term)))
+    if isinstance(term, Literal):
+        if term.language:
+            return str(pyoxigraph.Literal(str(term), language=term.language))
+        datatype = str(term.datatype or _XSD_STRING)
+        return str(pyoxigraph.Literal(str(term), datatype=pyoxigraph.NamedNode(datatype)))
+    raise QueryError(f"a term of unknown kind in the answer: {type(term).__name__}")
+
