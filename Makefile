@@ -16,6 +16,7 @@ test: setup
 
 bench: setup
 	.venv/bin/python benchmarks/bench_reasoner.py
+	.venv/bin/python benchmarks/bench_sparql.py
 	.venv/bin/python benchmarks/bench_directions.py
 	.venv/bin/python benchmarks/bench_perception.py
 	.venv/bin/python benchmarks/bench_robot.py

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+from .engine import new_graph
 from .errors import OntologyError, SceneError, SelectionError
 from .facts import SceneFacts, read_facts
 from .inputs import check_type, shown
@@ -16,8 +17,9 @@ from .scene import Scene, check_scene, scene_to_graph
 
 @lru_cache(maxsize=32)
 def scene_facts(scene: Scene) -> SceneFacts:
-    """The facts of a scene, read by the scene queries from its RDF graph (cached per scene)."""
-    return read_facts(scene_to_graph(scene), scene.name)
+    """The facts of a scene, read by the scene queries from its RDF graph (cached per scene). The graph is put in
+    Oxigraph, which runs the scene queries 4 to 7 times faster than rdflib (benchmarks/bench_sparql.py)."""
+    return read_facts(new_graph(scene_to_graph(scene), "oxigraph"), scene.name)
 
 
 def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = None,

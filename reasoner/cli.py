@@ -243,7 +243,7 @@ def sparql_text(text: str, graph, source: str, form: str | None = None) -> str:
     query = parse_user_query(text, source)
     kind = query.algebra.name.replace("Query", "").upper()  # SelectQuery, AskQuery, ConstructQuery, DescribeQuery
     form = formats.check_format(kind, form, source)  # before the work
-    result = evaluate(query, graph, source)
+    result = evaluate(query, graph, source, text)
     if result.type == "ASK":
         return formats.write_boolean(bool(result.askAnswer), form)
     if result.type != "SELECT":
@@ -268,15 +268,16 @@ def _short(value, graph) -> str:
 
 
 def run_export(args) -> int:
-    """afford export: ontology, scene and affordances as one Turtle or RDF/XML document."""
-    from .affordance_graph import full_graph
+    """afford export: ontology, scene and affordances as one Turtle or RDF/XML document (Oxigraph's serializers)."""
+    from .affordance_graph import full_triples, graph_namespaces
+    from .engine import serialize
     from .knowledge import load_knowledge_base
     from .scene import read_scene
 
     output = None if args.output is None else output_file(args.output, "--output")  # checked before any work
     scene = read_scene(args.scene)
-    graph = full_graph(load_knowledge_base(args.ontology), scene)
-    text = graph.serialize(format=args.format)
+    kb = load_knowledge_base(args.ontology)
+    text = serialize(full_triples(kb, scene), args.format, (*kb.graph.namespaces(), *graph_namespaces(scene)))
     if output is not None:
         try:
             output.write_text(text, encoding="utf-8")

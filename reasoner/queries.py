@@ -19,15 +19,18 @@ from typing import Callable
 
 from rdflib import Graph
 from rdflib.namespace import OWL, RDF, RDFS
-from rdflib.plugins.sparql import prepareQuery
+from rdflib.plugins.sparql import prepareQuery, prepareUpdate
 from rdflib.plugins.sparql.parserutils import CompValue
 from rdflib.plugins.sparql.sparql import Query
 
+from .engine import oxigraph_store
 from .errors import AffordanceError, QueryError
 from .inputs import first_line, quiet_rdflib
 from .vocabulary import AFF
 
 NAMESPACES = {"aff": AFF, "owl": OWL, "rdf": RDF, "rdfs": RDFS}
+#: The same prefixes as text, for Oxigraph.
+PREFIXES = {prefix: str(namespace) for prefix, namespace in NAMESPACES.items()}
 
 
 # ontology/, queries/ and scenes/ sit beside reasoner/ both in a checkout and in an installed wheel.
@@ -55,7 +58,10 @@ def prepared(name: str) -> Query:
 
 def run(name: str, graph: Graph, **bindings) -> list:
     """Run the shipped query ``name`` over ``graph`` with the given variables bound; return its rows (all fetched
-    while the lock is held)."""
+    while the lock is held). A graph in Oxigraph runs the query's text in Oxigraph's engine (oxrdflib takes no
+    query parsed by rdflib), the values still bound as values (Oxigraph's substitutions)."""
+    if oxigraph_store(graph) is not None:
+        return list(graph.query(query_text(name), initNs=PREFIXES, initBindings=bindings))
     with SPARQL_LOCK:
         return list(graph.query(prepared(name), initBindings=bindings))
 
@@ -64,7 +70,7 @@ def run_text(text: str, graph: Graph, source: str = "query"):
     """Parse and run a user's SPARQL query text over ``graph``, all its rows fetched; raise QueryError naming the
     problem. A query with a SERVICE clause is refused: it would send requests to whatever endpoint it names. No time
     limit here: see :func:`with_time_limit`."""
-    return evaluate(parse_user_query(text, source), graph, source)
+    return evaluate(parse_user_query(text, source), graph, source, text)
 
 
 def parse_user_query(text: str, source: str = "query") -> Query:
@@ -74,6 +80,9 @@ def parse_user_query(text: str, source: str = "query") -> Query:
         try:
             query = prepareQuery(text, initNs=NAMESPACES)
         except Exception as error:  # pyparsing raises its own exception types
+            if _is_update(text):
+                raise QueryError(f"{source}: a SPARQL update (it would change the graph), which afford does not run: "
+                                 "it only reads") from None
             raise QueryError(f"{source}: not a valid SPARQL query ({first_line(error)})") from None
     if _calls_a_service(query.algebra):
         raise QueryError(f"{source}: the query calls another endpoint (SERVICE), which afford does not do; it "
@@ -81,11 +90,23 @@ def parse_user_query(text: str, source: str = "query") -> Query:
     return query
 
 
-def evaluate(query: Query, graph: Graph, source: str = "query"):
-    """Run the parsed user query ``query`` over ``graph``, all its rows fetched; raise QueryError when it fails."""
+def _is_update(text: str) -> bool:
+    """Whether ``text`` parses as a SPARQL 1.1 update (INSERT, DELETE, LOAD, CLEAR ...)."""
+    try:
+        prepareUpdate(text, initNs=NAMESPACES)
+    except Exception:  # noqa: BLE001  (pyparsing's exceptions: no update either)
+        return False
+    return True
+
+
+def evaluate(query: Query, graph: Graph, source: str = "query", text: str | None = None):
+    """Run the user query ``query`` (parsed from ``text``) over ``graph``, all its rows fetched; raise QueryError
+    when it fails. A graph in an Oxigraph store (oxrdflib) runs the query's ``text`` in Oxigraph's engine; any other
+    runs the parsed query in rdflib's."""
+    native = text is not None and oxigraph_store(graph) is not None
     with quiet_rdflib(), SPARQL_LOCK:  # rdflib would log a traceback for a literal such as "2020-13-45"^^xsd:date
         try:
-            result = graph.query(query)
+            result = graph.query(text, initNs=PREFIXES) if native else graph.query(query)
             if result.type == "SELECT":
                 # rdflib evaluates rows lazily: fetch them here, where their errors are caught (the result keeps
                 # them; not list(result), whose len() turns an error inside rdflib into "no attribute 'bindings'")
@@ -94,6 +115,8 @@ def evaluate(query: Query, graph: Graph, source: str = "query"):
             return result
         except RecursionError:
             raise QueryError(f"{source}: the query failed (it is nested too deeply for rdflib)") from None
+        except SyntaxError as error:  # Oxigraph's parser is stricter than rdflib's (SELECT * with GROUP BY)
+            raise QueryError(f"{source}: not a valid SPARQL query ({first_line(error)})") from None
         except Exception as error:  # a bad regular expression, a date out of range, a FROM graph not loaded ...
             raise QueryError(f"{source}: the query failed ({first_line(error)})") from None
 

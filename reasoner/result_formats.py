@@ -10,8 +10,11 @@ CONSTRUCT or DESCRIBE query as RDF (Turtle, N-Triples). The same answer gives th
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass
+from xml.sax.saxutils import XMLGenerator
+from xml.sax.xmlreader import AttributesNSImpl
 
 import pyoxigraph
 from rdflib import BNode, Graph, Literal, URIRef, Variable
@@ -31,6 +34,8 @@ GRAPH_FORMATS = ("turtle", "ntriples")
 FORMATS = ROW_FORMATS + GRAPH_FORMATS
 _RDFLIB_GRAPH_FORMATS = {"turtle": "turtle", "ntriples": "nt"}
 _XSD_STRING = "http://www.w3.org/2001/XMLSchema#string"
+RESULTS_NAMESPACE = "http://www.w3.org/2005/sparql-results#"
+XML_NAMESPACE = "http://www.w3.org/XML/1998/namespace"
 
 
 @dataclass(frozen=True)
@@ -78,9 +83,19 @@ def rows_of(result: Result, ordered: bool) -> Rows:
     labels: dict = {}
 
     def label(term):
-        return labels.setdefault(term, BNode(f"b{len(labels) + 1}")) if isinstance(term, BNode) else term
+        if isinstance(term, BNode):
+            return labels.setdefault(term, BNode(f"b{len(labels) + 1}"))
+        return plain(term)
 
     return Rows(variables, tuple(tuple(label(term) for term in row) for row in rows))
+
+
+def plain(term):
+    """``term``, a literal of datatype xsd:string written as the simple literal it is (RDF 1.1: the same term; Oxigraph
+    gives the datatype, rdflib leaves it out, and the formats write the simple form)."""
+    if isinstance(term, Literal) and term.datatype is not None and str(term.datatype) == _XSD_STRING:
+        return Literal(str(term))
+    return term
 
 
 def _sort_key(term) -> tuple:
@@ -105,7 +120,8 @@ def write_rows(rows: Rows, form: str, shorten=str) -> str:
                     for row in rows.rows]
         return _json({"head": {"vars": list(rows.variables)}, "results": {"bindings": bindings}})
     if form == "xml":
-        return _rdflib_result(rows).serialize(format="xml", encoding="utf-8").decode("utf-8") + "\n"
+        return _xml(rows.variables, [[(name, term) for name, term in zip(rows.variables, row) if term is not None]
+                                     for row in rows.rows])
     if form == "csv":
         return _rdflib_result(rows).serialize(format="csv", encoding="utf-8").decode("utf-8")
     if form == "tsv":
@@ -123,9 +139,7 @@ def write_boolean(answer: bool, form: str) -> str:
     if form == "json":
         return _json({"head": {}, "boolean": answer})
     if form == "xml":
-        result = Result("ASK")
-        result.askAnswer = answer
-        return result.serialize(format="xml", encoding="utf-8").decode("utf-8") + "\n"
+        return _xml((), None, word)
     return word + ("\r\n" if form == "csv" else "\n")
 
 
@@ -133,7 +147,9 @@ def write_graph(graph: Graph, form: str, namespaces=()) -> str:
     """The graph of a construct or describe answer as Turtle or N-Triples, blank nodes labelled by the graph's
     structure and triples sorted (N-Triples: line by line), so that the same graph gives the same text; Turtle with the prefixes of
     ``namespaces`` ((prefix, namespace) pairs)."""
-    found = relabel_blank_nodes(to_canonical_graph(graph), ordered=True)
+    simple = Graph()
+    simple += ((s, p, plain(o)) for s, p, o in graph)
+    found = relabel_blank_nodes(to_canonical_graph(simple), ordered=True)
     for prefix, namespace in namespaces:
         found.bind(prefix, namespace, override=False)
     text = found.serialize(format=_RDFLIB_GRAPH_FORMATS[form])
@@ -144,8 +160,54 @@ def _json(value) -> str:
     return json.dumps(value, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
+def _xml(variables, results, boolean: str | None = None) -> str:
+    """The SPARQL Query Results XML document of ``variables`` and ``results`` (per row its (name, term) pairs), or of
+    a ``boolean``; written with the standard library's XMLGenerator, not rdflib's writer, which writes a literal
+    whose value is false (0, false) as an empty element."""
+    out = io.StringIO()
+    writer = XMLGenerator(out, encoding="utf-8", short_empty_elements=True)
+    writer.startDocument()
+    writer.startPrefixMapping(None, RESULTS_NAMESPACE)
+
+    def element(name: str, attributes: dict | None = None, text: str | None = None, end: bool = True) -> None:
+        names = {key: key[1] if key[0] is None else f"xml:{key[1]}" for key in attributes or {}}
+        writer.startElementNS((RESULTS_NAMESPACE, name), name, AttributesNSImpl(attributes or {}, names))
+        if text:
+            writer.characters(text)
+        if end:
+            writer.endElementNS((RESULTS_NAMESPACE, name), name)
+
+    element("sparql", end=False)
+    element("head", end=False)
+    for name in variables:
+        element("variable", {(None, "name"): name})
+    writer.endElementNS((RESULTS_NAMESPACE, "head"), "head")
+    if boolean is not None:
+        element("boolean", text=boolean)
+    else:
+        element("results", end=False)
+        for row in results:
+            element("result", end=False)
+            for name, term in row:
+                element("binding", {(None, "name"): name}, end=False)
+                if isinstance(term, URIRef):
+                    element("uri", text=str(term))
+                elif isinstance(term, BNode):
+                    element("bnode", text=str(term))
+                elif term.language:
+                    element("literal", {(XML_NAMESPACE, "lang"): term.language}, str(term))
+                else:
+                    element("literal", {(None, "datatype"): str(term.datatype)} if term.datatype else {}, str(term))
+                writer.endElementNS((RESULTS_NAMESPACE, "binding"), "binding")
+            writer.endElementNS((RESULTS_NAMESPACE, "result"), "result")
+        writer.endElementNS((RESULTS_NAMESPACE, "results"), "results")
+    writer.endElementNS((RESULTS_NAMESPACE, "sparql"), "sparql")
+    writer.endDocument()
+    return out.getvalue() + "\n"
+
+
 def _rdflib_result(rows: Rows) -> Result:
-    """``rows`` as rdflib's Result, for its W3C serializers (XML, CSV: IRIs whole, CRLF line ends)."""
+    """``rows`` as rdflib's Result, for its W3C CSV serializer (IRIs whole, CRLF line ends)."""
     result = Result("SELECT")
     result.vars = [Variable(name) for name in rows.variables]
     result.bindings = [{Variable(name): term for name, term in zip(rows.variables, row) if term is not None}

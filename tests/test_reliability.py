@@ -113,17 +113,37 @@ def test_a_numeric_literal_in_another_script_is_refused(tmp_path):
         load_knowledge_base(path, cache=False)
 
 
-@pytest.mark.parametrize("query", [
-    'SELECT ?x WHERE { BIND("aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaab" AS ?x) FILTER(REGEX(?x, "^(a+)+$")) }',
-    "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }",
-], ids=["catastrophic regex", "cartesian count"])
-def test_a_query_past_its_time_limit_ends_in_one_line(tmp_path, query):
-    path = tmp_path / "slow.rq"
-    path.write_text(query)
+CATASTROPHIC = 'SELECT ?x WHERE { BIND("aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaab" AS ?x) FILTER(REGEX(?x, "^(a+)+$")) }'
+
+
+@pytest.mark.parametrize("query, engine", [
+    (CATASTROPHIC, "rdflib"),
+    ("SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }", "oxigraph"),
+], ids=["catastrophic regex in rdflib", "cartesian count in oxigraph"])
+def test_a_query_past_its_time_limit_ends_in_one_line(kb, query, engine):
+    from reasoner.affordance_graph import full_graph
+    from reasoner.cli import sparql_text
+    from reasoner.queries import with_time_limit
+
+    graph = full_graph(kb, read_scene(SCENES / "scene1.json"), engine)
     started = time.perf_counter()
+    with pytest.raises(QueryError, match=r"^q: the query ran longer than 2 s, the time limit \(--timeout"):
+        with_time_limit(lambda: sparql_text(query, graph, "q"), 2, "q")
+    assert time.perf_counter() - started < 60
+
+
+def test_afford_sparql_ends_a_query_past_its_time_limit_in_one_line(tmp_path):
+    path = tmp_path / "slow.rq"
+    path.write_text("SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }")
     code, out, err = afford("sparql", SCENES / "scene1.json", path, "--timeout", "2")
     assert one_line_error(code, out, err, "the query ran longer than 2 s, the time limit (--timeout")
-    assert time.perf_counter() - started < 60
+
+
+def test_oxigraph_answers_a_catastrophic_regular_expression_at_once(tmp_path):
+    path = tmp_path / "regex.rq"
+    path.write_text(CATASTROPHIC)  # Oxigraph's regular expressions (Rust's regex crate) run in linear time
+    code, out, err = afford("sparql", SCENES / "scene1.json", path, "--timeout", "20", "--format", "csv")
+    assert code == 0 and out.splitlines() == ["x"] and err == ""
 
 
 def test_the_default_time_limit_is_documented_and_a_bad_one_refused(tmp_path):
@@ -140,8 +160,8 @@ def test_the_default_time_limit_is_documented_and_a_bad_one_refused(tmp_path):
 
 def test_a_query_error_inside_the_limited_process_is_still_the_query_error(tmp_path):
     path = tmp_path / "bad.rq"
-    path.write_text('SELECT ?x WHERE { ?x ?p ?o FILTER(REGEX(?o, "(")) }')
-    assert one_line_error(*afford("sparql", SCENES / "scene1.json", path), "the query failed (missing ), unterminated")
+    path.write_text("SELECT * WHERE { ?s ?p ?o } GROUP BY ?s")  # rdflib reads it, Oxigraph refuses it as SPARQL does
+    assert one_line_error(*afford("sparql", SCENES / "scene1.json", path), "not a valid SPARQL query (error at 1:")
 
 
 def _importing(tmp_path, target: str) -> Path:

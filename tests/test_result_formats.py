@@ -185,3 +185,16 @@ def test_every_format_gives_the_same_bytes_on_every_run():
     outputs = {subprocess.run([sys.executable, "-c", RUNS], capture_output=True, cwd=ROOT, check=True,
                               env={**os.environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "2")}
     assert len(outputs) == 1 and b"_:b1" in outputs.pop()
+
+
+@pytest.mark.parametrize("form", ["xml", "json", "csv", "tsv"])
+def test_a_literal_whose_value_is_false_keeps_its_text(graph, form):
+    # rdflib's own XML writer writes 0 and false as empty elements (its literals are false in Python)
+    text = sparql_text("SELECT ?zero ?no WHERE { BIND(0 AS ?zero) BIND(false AS ?no) }", graph, "q", form)
+    if form == "xml":
+        literals = ElementTree.fromstring(text.encode("utf-8")).iter(RESULTS + "literal")
+        assert [(e.text, e.get("datatype")) for e in literals] == [("0", XSD + "integer"), ("false", XSD + "boolean")]
+    elif form == "json":
+        assert [v["value"] for v in json.loads(text)["results"]["bindings"][0].values()] == ["0", "false"]
+    else:
+        assert text.splitlines()[1] in ("0,false", f'"0"^^<{XSD}integer>\t"false"^^<{XSD}boolean>')

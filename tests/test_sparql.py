@@ -20,8 +20,9 @@ QUERY_FILES = sorted((ROOT / "queries").rglob("*.rq"))
 
 @pytest.fixture(scope="module")
 def graphs(kb):
-    """For scene 2: the rdflib graph of ontology, scene and affordances, and the same triples in Oxigraph."""
-    graph = full_graph(kb, read_scene(SCENES / "scene2.json"))
+    """For scene 2: the graph of ontology, scene and affordances in rdflib's store, and the same triples in a
+    store of pyoxigraph's own."""
+    graph = full_graph(kb, read_scene(SCENES / "scene2.json"), engine="rdflib")
     store = pyoxigraph.Store()
     store.load(graph.serialize(format="nt").encode("utf-8"), format=pyoxigraph.RdfFormat.N_TRIPLES)
     return graph, store
@@ -129,3 +130,66 @@ def test_a_query_that_calls_another_endpoint_is_refused_before_it_runs(monkeypat
     monkeypatch.setattr(evaluate, "evalServiceQuery", lambda *_: pytest.fail("SERVICE was run"))
     with pytest.raises(QueryError, match=r"q.rq: the query calls another endpoint \(SERVICE\)"):
         queries.run_text(text, scene_to_graph(read_scene(SCENES / "scene1.json")), "q.rq")
+
+
+@pytest.mark.parametrize("text", [
+    "PREFIX aff: <https://w3id.org/manipulation-affordances/ontology#> INSERT DATA { aff:cup aff:touches aff:box }",
+    "DELETE WHERE { ?s ?p ?o }",
+    "LOAD <http://127.0.0.1:9/data.ttl>",
+    "CLEAR ALL",
+])
+def test_an_update_is_refused_and_the_graph_keeps_what_it_had(kb, text):
+    graph = full_graph(kb, read_scene(SCENES / "scene1.json"))
+    before = len(graph)
+    with pytest.raises(QueryError, match=r"^u.rq: a SPARQL update \(it would change the graph\), which afford does "
+                                         "not run: it only reads$"):
+        queries.run_text(text, graph, "u.rq")
+    assert len(graph) == before
+
+
+EXAMPLES = sorted((ROOT / "queries/examples").glob("*.rq"))
+
+
+@pytest.fixture(scope="module")
+def both_engines(kb):
+    """The full graph of scene 2 in Oxigraph (the default) and in rdflib's store."""
+    scene = read_scene(SCENES / "scene2.json")
+    return full_graph(kb, scene), full_graph(kb, scene, engine="rdflib")
+
+
+def test_the_full_graph_is_kept_in_oxigraph_by_default(both_engines):
+    from oxrdflib import OxigraphStore
+    from rdflib.plugins.stores.memory import SimpleMemory
+
+    oxigraph, rdflib = both_engines
+    assert isinstance(oxigraph.store, OxigraphStore) and isinstance(rdflib.store, SimpleMemory)
+    assert len(oxigraph) == len(rdflib) > 10_000
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+@pytest.mark.parametrize("form", ["table", "json", "xml", "csv", "tsv"])
+def test_oxigraph_and_rdflib_print_the_same_answer_to_each_example(both_engines, path, form):
+    from reasoner.cli import sparql_text
+
+    text = path.read_text(encoding="utf-8")
+    oxigraph, rdflib = (sparql_text(text, graph, path.name, form) for graph in both_engines)
+    # the one difference: Oxigraph's store keeps numbers in canonical form (the keyframes' xsd:nonNegativeInteger
+    # become xsd:integer of the same value)
+    canonical = re.sub(r"XMLSchema#(nonNegative|positive)Integer", "XMLSchema#integer", rdflib)
+    assert oxigraph == canonical and len(oxigraph) > 20  # an answer with rows
+
+
+@pytest.mark.parametrize("form", ["turtle", "xml"])
+def test_export_writes_the_triples_of_the_full_graph_as_given(kb, form):
+    from rdflib import BNode, Graph
+
+    from reasoner.affordance_graph import full_triples, graph_namespaces
+    from reasoner.engine import serialize
+
+    scene = read_scene(SCENES / "scene2.json")
+    text = serialize(full_triples(kb, scene), form, graph_namespaces(scene))
+    exported = Graph().parse(data=text, format=form)
+    built = full_graph(kb, scene, engine="rdflib")
+    named = [{t for t in graph if not any(isinstance(term, BNode) for term in t)} for graph in (exported, built)]
+    assert len(exported) == len(built) and named[0] == named[1]  # the ontology's datatypes kept
+    assert text == serialize(reversed(list(full_triples(kb, scene))), form, graph_namespaces(scene))  # sorted
