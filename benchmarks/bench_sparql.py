@@ -6,7 +6,8 @@ queries on both engines.
 1. Each example query of ``queries/examples/`` as ``afford sparql`` runs it (knowledge base cached, the full graph
    built, the query run, its answer written as CSV), in a fresh process, on a table with n objects in touching
    pairs: the time of the whole process, of building the graph and of the query, the triples of the graph and the
-   process's peak memory, for Oxigraph (the default) and for rdflib (the baseline, ended after ``--limit`` seconds;
+   process's peak memory, for the compact graph in Oxigraph (the default) and, as the baseline, for the graph of
+   every binding in rdflib's store and engine (``afford sparql`` before issue 11; ended after ``--limit`` seconds,
    by default only for the sizes it finishes in minutes).
 2. The rule queries that read a new scene's facts (``scene_objects``, ``touching``, ``topology``: the scene graph
    built and queried, as ``reasoner.facts.read_facts`` does) on rdflib and on Oxigraph, for a paper scene, a
@@ -42,11 +43,11 @@ from reasoner.affordance_graph import full_graph
 from reasoner.cli import sparql_text
 from reasoner.knowledge import load_knowledge_base
 from reasoner.scene import read_scene
-scene_path, query_path, engine = sys.argv[1:4]
+scene_path, query_path, engine, all_bindings = sys.argv[1:5]
 kb = load_knowledge_base()
 scene = read_scene(scene_path)
 built = time.perf_counter()
-graph = full_graph(kb, scene, engine)
+graph = full_graph(kb, scene, engine, all_bindings=all_bindings == "all")
 queried = time.perf_counter()
 text = sparql_text(open(query_path, encoding="utf-8").read(), graph, query_path, "csv")
 done = time.perf_counter()
@@ -63,11 +64,11 @@ def pairs_scene(n: int) -> dict:
     return {"name": f"pairs {n}", "objects": objects, "touching": touching}
 
 
-def fresh_run(scene: Path, query: Path, engine: str, limit: float) -> dict | None:
+def fresh_run(scene: Path, query: Path, engine: str, limit: float, shape: str = "compact") -> dict | None:
     """The figures of one fresh process, with its wall time; None when it ran past ``limit`` seconds."""
     start = time.perf_counter()
     try:
-        done = subprocess.run([sys.executable, "-c", RUN, str(scene), str(query), engine], capture_output=True,
+        done = subprocess.run([sys.executable, "-c", RUN, str(scene), str(query), engine, shape], capture_output=True,
                               text=True, check=True, cwd=ROOT, timeout=limit)
     except subprocess.TimeoutExpired:
         return None
@@ -77,27 +78,29 @@ def fresh_run(scene: Path, query: Path, engine: str, limit: float) -> dict | Non
 
 
 def sparql_section(sizes: list[int], baseline_sizes: list[int], limit: float) -> None:
-    print("1. afford sparql, fresh process, objects in touching pairs (CSV answer; s, MB)")
+    print("1. afford sparql, fresh process, objects in touching pairs (CSV answer; s, MB): the compact graph in "
+          "Oxigraph, against every binding in rdflib (afford sparql before issue 11)")
     print(f"{'n':>4} {'query':<36} {'triples':>9} {'rows':>6} {'oxigraph':>9} {'build':>6} {'query':>7} {'MB':>5}"
-          f"   {'rdflib':>8} {'query':>8} {'MB':>6} {'ratio':>6}")
+          f"   {'triples':>9} {'rdflib':>8} {'query':>8} {'MB':>6} {'ratio':>6}")
     folder = Path(tempfile.mkdtemp(prefix="afford-bench-sparql-"))
-    subprocess.run([sys.executable, "-c", RUN, str(ROOT / "scenes/scene1.json"), str(QUERIES[0]), "oxigraph"],
+    subprocess.run([sys.executable, "-c", RUN, str(ROOT / "scenes/scene1.json"), str(QUERIES[0]), "oxigraph", "-"],
                    capture_output=True, check=True, cwd=ROOT)  # fills the knowledge base's cache
     for n in sizes:
         scene = folder / f"pairs{n}.json"
         scene.write_text(json.dumps(pairs_scene(n)))
         for query in QUERIES:
             ox = fresh_run(scene, query, "oxigraph", limit)
-            base = fresh_run(scene, query, "rdflib", limit) if n in baseline_sizes else None
+            base = fresh_run(scene, query, "rdflib", limit, "all") if n in baseline_sizes else None
             if base is not None and base["rows"] != ox["rows"]:
                 raise SystemExit(f"{query.name}: rdflib answers {base['rows']} rows, Oxigraph {ox['rows']}")
             line = (f"{n:>4} {query.stem:<36} {ox['triples']:>9,} {ox['rows']:>6} {ox['wall']:>9.2f} "
                     f"{ox['build']:>6.2f} {ox['query']:>7.3f} {ox['peak_mb']:>5.0f}")
             if base is not None:
-                line += (f"   {base['wall']:>8.2f} {base['query']:>8.2f} {base['peak_mb']:>6.0f} "
+                line += (f"   {base['triples']:>9,} {base['wall']:>8.2f} {base['query']:>8.2f} {base['peak_mb']:>6.0f} "
                          f"{base['wall'] / ox['wall']:>6.1f}")
             elif n in baseline_sizes:
-                line += f"   {'> ' + format(limit, 'g'):>8} {'':>8} {'':>6} {'> ' + format(limit / ox['wall'], '.0f'):>6}"
+                line += (f"   {'':>9} {'> ' + format(limit, 'g'):>8} {'':>8} {'':>6} "
+                         f"{'> ' + format(limit / ox['wall'], '.0f'):>6}")
             else:
                 line += "   (not run)"
             print(line, flush=True)

@@ -114,6 +114,7 @@ def _built_in_parser():
                              "results formats); graphs (construct, describe): turtle (default) or ntriples")
     sparql.add_argument("--timeout", default=None, metavar="SECONDS",
                         help="end the query after this many seconds (default 60; 0: no limit)")
+    _graph_options(sparql)
     sparql.set_defaults(run=run_sparql)
 
     export = sub.add_parser("export", help="write ontology, scene and inferred affordances as one RDF document")
@@ -121,6 +122,7 @@ def _built_in_parser():
     _ontology_option(export)
     export.add_argument("--format", choices=("turtle", "xml"), required=True, help="RDF serialisation")
     export.add_argument("--output", "-o", help="file to write (default: standard output)")
+    _graph_options(export)
     export.set_defaults(run=run_export)
 
     table2 = sub.add_parser("table2", help="the paper's Table 2 reproduced from the shipped scenes")
@@ -138,6 +140,14 @@ def _built_in_parser():
 
 def _ontology_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ontology", help="ontology file in RDF/XML (default: the shipped ontology)")
+
+
+def _graph_options(parser: argparse.ArgumentParser) -> None:
+    """The options that choose what the full graph holds (reasoner.affordance_graph.full_graph)."""
+    parser.add_argument("--main", help="the affordances of this object only (default: of every object)")
+    parser.add_argument("--all-bindings", action="store_true",
+                        help="every binding of every action's roles with its own verdict, reasons and bound steps "
+                             "(default: the permitted bindings, and the others' reasons grouped)")
 
 
 def run_analyze(args) -> int:
@@ -214,7 +224,7 @@ def run_sparql(args) -> int:
     except (OSError, UnicodeDecodeError) as error:
         raise QueryError(f"{path}: cannot be read as a text file ({error})") from None
     scene = read_scene(args.scene)
-    graph = full_graph(load_knowledge_base(args.ontology), scene)
+    graph = full_graph(load_knowledge_base(args.ontology), scene, main=args.main, all_bindings=args.all_bindings)
     sys.stdout.write(with_time_limit(lambda: sparql_text(text, graph, str(path), args.format), seconds, str(path)))
     return 0
 
@@ -277,7 +287,8 @@ def run_export(args) -> int:
     output = None if args.output is None else output_file(args.output, "--output")  # checked before any work
     scene = read_scene(args.scene)
     kb = load_knowledge_base(args.ontology)
-    text = serialize(full_triples(kb, scene), args.format, (*kb.graph.namespaces(), *graph_namespaces(scene)))
+    triples = full_triples(kb, scene, args.main, args.all_bindings)
+    text = serialize(triples, args.format, (*kb.graph.namespaces(), *graph_namespaces(scene)))
     if output is not None:
         try:
             output.write_text(text, encoding="utf-8")

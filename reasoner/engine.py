@@ -19,16 +19,19 @@ ENGINES = ("oxigraph", "rdflib")
 OXIGRAPH_FORMATS = {"turtle": ox.RdfFormat.TURTLE, "xml": ox.RdfFormat.RDF_XML, "nt": ox.RdfFormat.N_TRIPLES}
 
 
-def new_graph(triples: Iterable[tuple], engine: str = "oxigraph", namespaces: Iterable[tuple] = ()) -> Graph:
+def new_graph(triples: Iterable[tuple], engine: str = "oxigraph", namespaces: Iterable[tuple] = (),
+              oxigraph_triples: Iterable[ox.Triple] = ()) -> Graph:
     """An rdflib graph of ``triples`` (rdflib terms) in the store of ``engine`` (one of ENGINES), with the prefixes
-    of ``namespaces`` ((prefix, namespace) pairs) bound. Oxigraph's store is filled in one call from converted
-    quads (oxrdflib's own conversion, made for single terms, takes four times longer)."""
+    of ``namespaces`` ((prefix, namespace) pairs) bound. Oxigraph's store is filled from a stream of converted
+    quads (oxrdflib's own conversion, made for single terms, takes four times longer), and from
+    ``oxigraph_triples``, triples of pyoxigraph's own (only for Oxigraph)."""
     if engine == "rdflib":
         graph = ordered_graph()
         for triple in triples:
             graph.add(triple)
     elif engine == "oxigraph":
         store = ox.Store()
+        store.extend(ox.Quad(*triple) for triple in oxigraph_triples)
         store.extend(ox.Quad(to_oxigraph(s), to_oxigraph(p), to_oxigraph(o)) for s, p, o in triples)
         graph = Graph(store=OxigraphStore(store=store), identifier=DATASET_DEFAULT_GRAPH_ID, bind_namespaces="core")
     else:

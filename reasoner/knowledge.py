@@ -26,7 +26,7 @@ from .bindings import binding_order
 from .errors import OntologyError
 from .inputs import first_line, input_file, quiet_rdflib, shown
 from .model import ActionDefinition, EventChainRow, PrimitiveStep, RoleBinding, Transform, transform_problem
-from .rdfxml import read_rdfxml
+from .rdfxml import read_rdfxml_triples, read_rdfxml
 from .vocabulary import (AFF, APPROACHES, BINDING_KINDS, FIXED_KINDS, OFFSET_DIRECTIONS, RELATION_SYMBOLS,
                          RELATIVE_KINDS, TOPOLOGY_TYPES, local_name)
 
@@ -42,6 +42,7 @@ class KnowledgeBase:
     source: str
     actions: tuple[ActionDefinition, ...]
     _graph: list = field(default_factory=list, repr=False, compare=False)
+    _triples: list = field(default_factory=list, repr=False, compare=False)
 
     @property
     def graph(self) -> Graph:
@@ -50,6 +51,15 @@ class KnowledgeBase:
             if not self._graph:
                 self._graph.append(parse_ontology(Path(self.source)))
         return self._graph[0]
+
+    @property
+    def oxigraph_triples(self) -> list:
+        """The ontology's triples as pyoxigraph's parser reads them (reasoner.rdfxml.read_rdfxml_triples), read on
+        first use: what an Oxigraph store of the full graph loads, 25 times faster than :attr:`graph`."""
+        with _GRAPH_LOCK:
+            if not self._triples:
+                self._triples.append(read_rdfxml_triples(Path(self.source), OntologyError))
+        return self._triples[0]
 
     def action(self, action_id: str) -> ActionDefinition:
         """The action with this id; raise KeyError if the ontology has none."""

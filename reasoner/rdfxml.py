@@ -27,11 +27,12 @@ from xml.sax import handler
 from xml.sax.expatreader import ExpatParser
 from xml.sax.xmlreader import InputSource
 
+import pyoxigraph
 from rdflib import BNode, Graph
 from rdflib.plugins.parsers.rdfxml import ErrorHandler, RDFXMLHandler
 
 from .errors import AffordanceError
-from .inputs import shown
+from .inputs import first_line, shown
 
 #: Largest ontology file read, in bytes (the shipped ontology has 0.7 MB; rdflib takes about 1 s per MB).
 MAX_ONTOLOGY_BYTES = 16 * 2**20
@@ -158,6 +159,43 @@ def read_rdfxml(path: Path, error: type[AffordanceError]) -> Graph:
     """The RDF graph of the RDF/XML file at ``path``, its blank nodes labelled in document order; raise ``error``
     for a file too large or holding what :func:`scan` refuses. rdflib's own errors (a file that is no RDF/XML)
     pass through: the caller says what the file is not."""
+    data = checked_bytes(path, error)
+    graph = Graph(store="SimpleMemory")  # dicts only: its triples come in the order parsed (Memory's come from a set)
+    source = InputSource(path.resolve().as_uri())  # the base of relative IRIs, as rdflib's own parse has it
+    source.setByteStream(BytesIO(data))  # the bytes scanned, not the file again
+    parser = _BufferingParser()
+    parser.setFeature(handler.feature_namespaces, 1)
+    parser.setContentHandler(RDFXMLHandler(graph))
+    parser.setErrorHandler(ErrorHandler())
+    parser.parse(source)
+    return relabel_blank_nodes(graph)
+
+
+def read_rdfxml_triples(path: Path, error: type[AffordanceError]) -> list:
+    """The triples of the RDF/XML file at ``path`` as pyoxigraph reads them (its parser, in Rust, takes some 30 ms
+    for the shipped ontology where rdflib's takes 0.8 s), blank nodes labelled n1, n2, ... in the order they come;
+    the same checks first as :func:`read_rdfxml`; ``error`` for a file that is no RDF/XML."""
+    data = checked_bytes(path, error)
+    try:
+        triples = pyoxigraph.parse(data, format=pyoxigraph.RdfFormat.RDF_XML, base_iri=path.resolve().as_uri())
+        labels: dict[str, pyoxigraph.BlankNode] = {}
+
+        def label(term):
+            if isinstance(term, pyoxigraph.BlankNode):
+                found = labels.get(term.value)
+                if found is None:
+                    found = labels[term.value] = pyoxigraph.BlankNode(f"n{len(labels) + 1}")
+                return found
+            return term
+
+        return [pyoxigraph.Triple(label(t.subject), t.predicate, label(t.object)) for t in triples]
+    except SyntaxError as failure:
+        raise error(f"{shown(path)}: not RDF/XML ({first_line(failure)})") from None
+
+
+def checked_bytes(path: Path, error: type[AffordanceError]) -> bytes:
+    """The bytes of the RDF/XML file at ``path``, read once; raise ``error`` for a file too large or holding what
+    :func:`scan` refuses."""
     try:
         size = path.stat().st_size
         if size > MAX_ONTOLOGY_BYTES:
@@ -169,15 +207,7 @@ def read_rdfxml(path: Path, error: type[AffordanceError]) -> Graph:
     if len(data) > MAX_ONTOLOGY_BYTES:  # it grew since
         raise error(f"{shown(path)}: more than the {MAX_ONTOLOGY_BYTES:,} bytes an ontology file may have")
     scan(data, shown(path), error)
-    graph = Graph(store="SimpleMemory")  # dicts only: its triples come in the order parsed (Memory's come from a set)
-    source = InputSource(path.resolve().as_uri())  # the base of relative IRIs, as rdflib's own parse has it
-    source.setByteStream(BytesIO(data))  # the bytes scanned, not the file again
-    parser = _BufferingParser()
-    parser.setFeature(handler.feature_namespaces, 1)
-    parser.setContentHandler(RDFXMLHandler(graph))
-    parser.setErrorHandler(ErrorHandler())
-    parser.parse(source)
-    return relabel_blank_nodes(graph)
+    return data
 
 
 def relabel_blank_nodes(graph: Graph, ordered: bool = False) -> Graph:

@@ -77,6 +77,16 @@ class ActionVerdict:
                 "primitives": [primitive.to_dict() for primitive in self.primitives]}
 
 
+def summary_verdict(entries: Sequence[ActionVerdict]) -> str:
+    """The verdict on an action over the verdicts of its bindings: permitted if any is, else needs_knowledge if
+    any is, else denied (Table 2's cells)."""
+    verdicts = {entry.verdict for entry in entries}
+    for verdict in (PERMITTED, NEEDS_KNOWLEDGE):
+        if verdict in verdicts:
+            return verdict
+    return DENIED
+
+
 @dataclass(frozen=True)
 class Analysis:
     """All verdicts for one main object of one scene, with the main's support and subgraphs (Fig. 4)."""
@@ -96,11 +106,7 @@ class Analysis:
     def verdict(self, action: str) -> str:
         """The verdict on an action over all its bindings: permitted if any binding is, else needs_knowledge if
         any is, else denied. Raise KeyError for an action the analysis does not contain."""
-        verdicts = {entry.verdict for entry in self.entries(action)}
-        for verdict in (PERMITTED, NEEDS_KNOWLEDGE):
-            if verdict in verdicts:
-                return verdict
-        return DENIED
+        return summary_verdict(self.entries(action))
 
     def entries(self, action: str) -> tuple[ActionVerdict, ...]:
         """The entries (one per binding) of one action; raise KeyError for an action the analysis does not contain
