@@ -123,19 +123,20 @@ def full_graph(kb: KnowledgeBase, scene: Scene, engine: str = "oxigraph", main: 
     if engine != "oxigraph":
         return new_graph(full_triples(kb, scene, main, all_bindings), engine, graph_namespaces(scene))
     # Oxigraph reads the ontology itself (pyoxigraph's RDF/XML parser, 25 times faster than rdflib's)
-    return new_graph(_scene_triples(kb, scene, main, all_bindings), engine, graph_namespaces(scene),
+    return new_graph(scene_triples(kb, scene, main, all_bindings), engine, graph_namespaces(scene),
                      kb.oxigraph_triples)
 
 
 def full_triples(kb: KnowledgeBase, scene: Scene, main: str | None = None,
                  all_bindings: bool = False) -> Iterator[tuple]:
     """The triples of :func:`full_graph` (rdflib terms), in the order they are built."""
-    rest = _scene_triples(kb, scene, main, all_bindings)
+    rest = scene_triples(kb, scene, main, all_bindings)
     return chain(kb.graph, rest)
 
 
-def _scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_bindings: bool) -> Iterator[tuple]:
-    """The scene's triples and its affordances' (the arguments checked and the scene analysed first)."""
+def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_bindings: bool) -> Iterator[tuple]:
+    """The scene's triples and its affordances' (the arguments checked and the scene analysed first), without the
+    ontology's."""
     check_arguments(kb, scene)
     analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
     return chain(scene_to_graph(scene), affordance_triples(kb, scene, analyses, all_bindings))

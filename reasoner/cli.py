@@ -9,7 +9,7 @@ import os
 import sys
 from importlib.metadata import entry_points
 
-from .errors import AffordanceError, OutputError, QueryError, one_line
+from .errors import AffordanceError, OutputError, QueryError, StoreError, one_line
 from .inputs import input_file, output_file, shown
 from .result_formats import FORMATS
 from .text_table import format_table
@@ -105,9 +105,11 @@ def _built_in_parser():
     analyze.add_argument("--json", action="store_true", help="print the result as JSON")
     analyze.set_defaults(run=run_analyze)
 
-    sparql = sub.add_parser("sparql", help="run a SPARQL query over ontology, scene and inferred affordances")
-    sparql.add_argument("scene", help="scene file (.json or .ttl)")
-    sparql.add_argument("query", help="SPARQL 1.1 query file (.rq)")
+    sparql = sub.add_parser("sparql", help="run a SPARQL query over ontology, scene and inferred affordances, or over "
+                                           "a store of scenes")
+    sparql.add_argument("files", nargs="+", metavar="[SCENE] QUERY.rq",
+                        help="scene file (.json or .ttl) and SPARQL 1.1 query file (.rq); only the query with --store")
+    _store_options(sparql, "query the scenes of this store (afford store) instead of a scene")
     _ontology_option(sparql)
     sparql.add_argument("--format", choices=FORMATS, default=None,
                         help="rows and yes-no answers: table (default), json, xml, csv or tsv (the W3C SPARQL 1.1 "
@@ -125,6 +127,20 @@ def _built_in_parser():
     _graph_options(export)
     export.set_defaults(run=run_export)
 
+    store = sub.add_parser("store", help="a persistent store of scenes and their affordances (Oxigraph, on disk)")
+    actions = store.add_subparsers(dest="store_command", required=True, metavar="ACTION")
+    add = actions.add_parser("add", help="record a scene with its affordances as one named graph")
+    add.add_argument("scene", help="scene file (.json or .ttl)")
+    add.add_argument("--observed", metavar="TIME", help="when it was observed, ISO 8601 (default: now; UTC if no zone)")
+    add.add_argument("--all-bindings", action="store_true", help="every binding of every action's roles (see sparql)")
+    _ontology_option(add)
+    listing = actions.add_parser("list", help="the scenes of the store, oldest first")
+    remove = actions.add_parser("remove", help="remove a scene (its named graph) from the store")
+    remove.add_argument("graph", help="the IRI of its named graph, as afford store list shows it")
+    for action in (add, listing, remove):
+        _store_options(action, "the store's folder (default: $XDG_DATA_HOME/affordances/store)")
+    store.set_defaults(run=run_store)
+
     table2 = sub.add_parser("table2", help="the paper's Table 2 reproduced from the shipped scenes")
     _ontology_option(table2)
     table2.set_defaults(run=run_table2)
@@ -140,6 +156,32 @@ def _built_in_parser():
 
 def _ontology_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ontology", help="ontology file in RDF/XML (default: the shipped ontology)")
+
+
+def _store_options(parser: argparse.ArgumentParser, store_help: str) -> None:
+    """--store DIR, or --endpoint URL [--graph-store URL]: where the scenes of afford store are kept."""
+    parser.add_argument("--store", metavar="DIR", help=store_help)
+    parser.add_argument("--endpoint", metavar="URL", help="a SPARQL 1.1 endpoint (query URL) holding the scenes instead")
+    parser.add_argument("--graph-store", metavar="URL",
+                        help="the endpoint's Graph Store Protocol URL (default: 'store' beside the query URL, as "
+                             "Oxigraph server has it)")
+
+
+def _scenes(args):
+    """The store the arguments name, opened: an Endpoint (--endpoint), or the on-disk store (--store, or the
+    default folder); a context manager."""
+    from contextlib import nullcontext
+
+    if args.endpoint is not None:
+        from .endpoint import DEFAULT_TIMEOUT, Endpoint
+
+        if args.store is not None:
+            raise StoreError("give --store or --endpoint, not both")
+        seconds = getattr(args, "seconds", None) or DEFAULT_TIMEOUT
+        return nullcontext(Endpoint(args.endpoint, args.graph_store, seconds))
+    from .store import open_store
+
+    return open_store(args.store)
 
 
 def _graph_options(parser: argparse.ArgumentParser) -> None:
@@ -218,15 +260,65 @@ def run_sparql(args) -> int:
     from .scene import read_scene
 
     seconds = _seconds(args.timeout, DEFAULT_TIME_LIMIT)
-    path = input_file(args.query, "query file", QueryError)
+    stored = args.store is not None or args.endpoint is not None
+    wanted = 1 if stored else 2
+    if len(args.files) != wanted:
+        raise QueryError("afford sparql takes a scene file and a query file, or a query file alone with --store or "
+                         f"--endpoint (got {len(args.files)} files)")
+    path = input_file(args.files[-1], "query file", QueryError)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise QueryError(f"{path}: cannot be read as a text file ({error})") from None
-    scene = read_scene(args.scene)
+    if stored:
+        args.seconds = seconds
+
+        def answer() -> str:  # the store is opened in the limited process: a fork takes no RocksDB threads along
+            with _scenes(args) as scenes:
+                return scenes.query(text, str(path), args.format)
+
+        sys.stdout.write(with_time_limit(answer, seconds, str(path)))
+        return 0
+    scene = read_scene(args.files[0])
     graph = full_graph(load_knowledge_base(args.ontology), scene, main=args.main, all_bindings=args.all_bindings)
     sys.stdout.write(with_time_limit(lambda: sparql_text(text, graph, str(path), args.format), seconds, str(path)))
     return 0
+
+
+def run_store(args) -> int:
+    """afford store add | list | remove: record scenes in a store, list them, remove one."""
+    if args.store_command == "add":
+        from .knowledge import load_knowledge_base
+        from .scene import read_scene
+
+        scene = read_scene(args.scene)
+        kb = load_knowledge_base(args.ontology)
+        observed = _observed(args.observed)
+        with _scenes(args) as store:
+            seen = store.add(kb, scene, observed, all_bindings=args.all_bindings)
+        print(f"added scene {seen.scene!r} observed at {seen.observed} as <{seen.graph}> ({seen.triples:,} triples)")
+    elif args.store_command == "list":
+        with _scenes(args) as store:
+            rows = [(f"<{o.graph}>", o.scene, o.observed, f"{o.triples:,}") for o in store.observations()]
+        print(format_table(("graph", "scene", "observed", "triples"), rows))
+    else:
+        with _scenes(args) as store:
+            gone = store.remove(args.graph)
+        print(f"removed scene {gone.scene!r} observed at {gone.observed} (<{gone.graph}>)")
+    return 0
+
+
+def _observed(given: str | None):
+    """--observed as an aware datetime (UTC when it names no zone), or None; StoreError for no ISO 8601 time."""
+    from datetime import datetime, timezone
+
+    if given is None:
+        return None
+    try:
+        when = datetime.fromisoformat(given)
+    except ValueError:
+        raise StoreError(f"--observed: not an ISO 8601 time, such as 2026-05-01T12:00:00Z: {shown(given)!r}") from None
+    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
 
 
 def _seconds(given: str | None, default: float) -> float:
@@ -248,33 +340,15 @@ def sparql_text(text: str, graph, source: str, form: str | None = None) -> str:
     N-Triples; None: table, or Turtle for a graph). The same query over the same graph prints the same bytes on
     every run."""
     from . import result_formats as formats
-    from .queries import evaluate, parse_user_query
+    from .queries import evaluate, parse_user_query, query_form
 
     query = parse_user_query(text, source)
-    kind = query.algebra.name.replace("Query", "").upper()  # SelectQuery, AskQuery, ConstructQuery, DescribeQuery
-    form = formats.check_format(kind, form, source)  # before the work
+    form = formats.check_format(query_form(query), form, source)  # before the work
     result = evaluate(query, graph, source, text)
-    if result.type == "ASK":
-        return formats.write_boolean(bool(result.askAnswer), form)
-    if result.type != "SELECT":
-        return formats.write_graph(result.graph, form, graph.namespaces())  # the queried graph's prefixes
-    rows = formats.rows_of(result, formats.orders_its_rows(query.algebra))
-    return formats.write_rows(rows, form, lambda term: _short(term, graph))
+    # a graph is written with the queried graph's prefixes, a table's IRIs shortened by them
+    return formats.write_answer(result, query.algebra, form, graph.namespaces(),
+                                lambda term: formats.short_term(term, graph))
 
-
-def _short(value, graph) -> str:
-    """A term as the table shows it: IRIs as prefixed names where a prefix is bound, literals as their lexical
-    form, blank nodes as _:b1, _:b2, ... (as labelled in order)."""
-    from rdflib import BNode, URIRef
-
-    if isinstance(value, BNode):
-        return f"_:{value}"
-    if isinstance(value, URIRef):
-        try:
-            return graph.namespace_manager.normalizeUri(value)
-        except ValueError:
-            return str(value)
-    return str(value)
 
 
 def run_export(args) -> int:

@@ -45,3 +45,9 @@ class OutputError(AffordanceError):
 class SimulationError(AffordanceError):
     """A simulation scene, robot request or execution that cannot be set up: an unknown shape, objects overlapping at
     the start, a missing mesh file, a pose out of the arm's reach, an action or object the scene lacks."""
+
+
+class StoreError(AffordanceError):
+    """A store of scenes that cannot be used: a folder that is a file or cannot be written, a store another process
+    holds, a scene already in it, a graph not in it, an IRI that is no IRI, an endpoint that refuses or answers no
+    SPARQL."""

@@ -90,6 +90,12 @@ def parse_user_query(text: str, source: str = "query") -> Query:
     return query
 
 
+def query_form(query: Query) -> str:
+    """The form of a parsed query in capitals, as rdflib's Result.type names it (from its algebra's SelectQuery,
+    AskQuery, ConstructQuery, DescribeQuery)."""
+    return query.algebra.name.replace("Query", "").upper()
+
+
 def _is_update(text: str) -> bool:
     """Whether ``text`` parses as a SPARQL 1.1 update (INSERT, DELETE, LOAD, CLEAR ...)."""
     try:

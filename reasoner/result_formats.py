@@ -64,6 +64,17 @@ def check_format(kind: str, form: str | None, source: str) -> str:
     return form
 
 
+def write_answer(result: Result, algebra, form: str, namespaces=(), shorten=str) -> str:
+    """rdflib's ``result`` of the query whose parsed algebra is ``algebra`` in the format ``form`` (checked by
+    :func:`check_format`): a boolean, a graph (Turtle with the prefixes of ``namespaces``) or rows (``shorten``: how
+    the table writes a term)."""
+    if result.type == "ASK":
+        return write_boolean(bool(result.askAnswer), form)
+    if result.type != "SELECT":
+        return write_graph(result.graph, form, namespaces)
+    return write_rows(rows_of(result, orders_its_rows(algebra)), form, shorten)
+
+
 def orders_its_rows(algebra) -> bool:
     """Whether a parsed query (rdflib's algebra) orders its rows: an ORDER BY under its slice, DISTINCT and
     projection (one inside a subquery orders nothing of the answer)."""
@@ -154,6 +165,19 @@ def write_graph(graph: Graph, form: str, namespaces=()) -> str:
         found.bind(prefix, namespace, override=False)
     text = found.serialize(format=_RDFLIB_GRAPH_FORMATS[form])
     return "".join(sorted(text.splitlines(keepends=True))) if form == "ntriples" else text
+
+
+def short_term(value, graph: Graph) -> str:
+    """A term as the table shows it: IRIs as prefixed names where ``graph`` binds a prefix, literals as their lexical
+    form, blank nodes as _:b1, _:b2, ... (as labelled in order)."""
+    if isinstance(value, BNode):
+        return f"_:{value}"
+    if isinstance(value, URIRef):
+        try:
+            return graph.namespace_manager.normalizeUri(value)
+        except ValueError:
+            return str(value)
+    return str(value)
 
 
 def _json(value) -> str:

@@ -15,7 +15,10 @@ from reasoner.affordance_graph import full_graph
 from reasoner.errors import QueryError
 from reasoner.scene import read_scene, scene_to_graph
 
-QUERY_FILES = sorted((ROOT / "queries").rglob("*.rq"))
+#: The queries of a store of scenes (named graphs); the others query one graph.
+STORE_QUERIES = {"observations", "graph_sizes"}
+QUERY_FILES = sorted(path for path in (ROOT / "queries").rglob("*.rq") if path.stem not in STORE_QUERIES)
+STORE_QUERY_FILES = sorted(ROOT / "queries" / f"{name}.rq" for name in STORE_QUERIES)
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +67,33 @@ def test_a_second_engine_gives_the_same_rows(graphs, path):
     names = [v.value for v in solutions.variables]
     theirs = Counter(tuple(_oxigraph_text(solution[name]) for name in names) for solution in solutions)
     assert mine and mine == theirs
+
+
+@pytest.fixture(scope="module")
+def datasets(kb, tmp_path_factory):
+    """Scenes 1 and 2 in a store of scenes (pyoxigraph, on disk), and the same quads in an rdflib Dataset."""
+    from rdflib import Dataset
+
+    from reasoner.store import open_store
+
+    store = open_store(tmp_path_factory.mktemp("store") / "scenes")
+    for name in ("scene1.json", "scene2.json"):
+        store.add(kb, read_scene(SCENES / name))
+    dataset = Dataset()
+    dataset.parse(data=store._store.dump(format=pyoxigraph.RdfFormat.N_QUADS), format="nquads")
+    yield dataset, store._store
+    store.close()
+
+
+@pytest.mark.parametrize("path", STORE_QUERY_FILES, ids=[p.stem for p in STORE_QUERY_FILES])
+def test_a_second_engine_gives_the_same_rows_over_a_store(datasets, path):
+    dataset, store = datasets
+    text = path.read_text(encoding="utf-8")
+    mine = Counter(tuple(_rdflib_text(value) for value in row) for row in dataset.query(text))
+    solutions = store.query(text)
+    names = [v.value for v in solutions.variables]
+    theirs = Counter(tuple(_oxigraph_text(solution[name]) for name in names) for solution in solutions)
+    assert len(mine) >= 2 and mine == theirs
 
 
 def test_user_query_objects_that_afford_grasping(graphs):
