@@ -17,6 +17,7 @@ test: setup
 bench: setup
 	.venv/bin/python benchmarks/bench_reasoner.py
 	.venv/bin/python benchmarks/bench_sparql.py
+	.venv/bin/python benchmarks/bench_store.py --scenes 200
 	.venv/bin/python benchmarks/bench_directions.py
 	.venv/bin/python benchmarks/bench_perception.py
 	.venv/bin/python benchmarks/bench_robot.py

@@ -17,7 +17,7 @@ from rdflib import Graph, Literal, Namespace, URIRef
 from rdflib.namespace import RDF, RDFS, XSD
 
 from .analysis import Analysis, analyse, analyse_all, check_arguments
-from .engine import new_graph
+from .engine import OXIGRAPH_TERMS, RDFLIB_TERMS, Terms, new_graph
 from .knowledge import KnowledgeBase
 from .results import ActionVerdict, summary_verdict
 from .scene import Scene, scene_namespace, scene_node, scene_to_graph
@@ -27,84 +27,89 @@ from .vocabulary import AFF, FIXED_KINDS, PERMITTED
 SHARED_ROLES = tuple(FIXED_KINDS)
 
 
-def affordance_triples(kb: KnowledgeBase, scene: Scene, analyses: Iterable[Analysis],
-                       all_bindings: bool = False) -> Iterator[tuple]:
-    """The triples asserting the verdicts of ``analyses`` (see the module's text): per main and action an
-    aff:Affordance ``<scene>#affordance/<main>/<action>`` with aff:ofAction, aff:actionId, aff:forMain,
-    aff:affordanceInScene, aff:hasVerdict (the summary), aff:bindingCount, aff:permittedBinding
-    (``.../binding/<n>``, the n-th binding judged) and aff:hasDenial (``.../denial/<k>``, aff:reason and
-    aff:deniedBindings); with ``all_bindings`` also aff:hasBinding for every binding, each with aff:hasVerdict,
-    aff:reason and, when permitted, one aff:BoundStep per movement primitive."""
-    ns = scene_namespace(scene.name)
-    scene_iri = scene_node(scene.name)
-    assigned: set[tuple[str, str]] = set()  # the role assignments asserted so far
+def affordance_triples(kb: KnowledgeBase, scene: Scene, analyses: Iterable[Analysis], all_bindings: bool = False,
+                       terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
+    """The triples asserting the verdicts of ``analyses`` (see the module's text), made of ``terms`` (rdflib's by
+    default): per main and action an aff:Affordance ``<scene>#affordance/<main>/<action>`` with aff:ofAction,
+    aff:actionId, aff:forMain, aff:affordanceInScene, aff:hasVerdict (the summary), aff:bindingCount,
+    aff:permittedBinding (``.../binding/<n>``, the n-th binding judged) and aff:hasDenial (``.../denial/<k>``,
+    aff:reason and aff:deniedBindings); with ``all_bindings`` also aff:hasBinding for every binding, each with
+    aff:hasVerdict, aff:reason and, when permitted, one aff:BoundStep per movement primitive."""
+    ns = str(scene_namespace(scene.name))
+    scene_iri = terms.iri(str(scene_node(scene.name)))
+    a, label, aff = terms.iri(str(RDF.type)), terms.iri(str(RDFS.label)), terms.aff
+    assigned: dict[tuple[str, str], object] = {}  # the role assignments asserted so far
     for analysis in analyses:
+        main = terms.iri(ns + analysis.main)
         for action_id, group in groupby(analysis.actions, key=lambda entry: entry.action):
             entries = list(group)
             action = kb.action(action_id)
-            name = f"affordance/{analysis.main}/{action_id}"
-            node = ns[name]
+            name = f"{ns}affordance/{analysis.main}/{action_id}"
+            node = terms.iri(name)
             verdict = summary_verdict(entries)
-            yield node, RDF.type, AFF.Affordance
-            yield node, RDFS.label, Literal(f"{entries[0].label} of {analysis.main}: {verdict}")
-            yield node, AFF.ofAction, URIRef(action.iri)
-            yield node, AFF.actionId, Literal(action_id)
-            yield node, AFF.forMain, ns[analysis.main]
-            yield node, AFF.affordanceInScene, scene_iri
-            yield node, AFF.hasVerdict, AFF[verdict]
-            yield node, AFF.bindingCount, Literal(len(entries), datatype=XSD.positiveInteger)
+            yield node, a, aff("Affordance")
+            yield node, label, terms.text(f"{entries[0].label} of {analysis.main}: {verdict}")
+            yield node, aff("ofAction"), terms.iri(action.iri)
+            yield node, aff("actionId"), terms.text(action_id)
+            yield node, aff("forMain"), main
+            yield node, aff("affordanceInScene"), scene_iri
+            yield node, aff("hasVerdict"), aff(verdict)
+            yield node, aff("bindingCount"), terms.count(len(entries))
             denials: dict[str, int] = {}  # reason -> bindings failing for it, in the order first met
             for number, entry in enumerate(entries, 1):
-                binding = ns[f"{name}/binding/{number}"]
+                binding = f"{name}/binding/{number}"
+                binding_node = terms.iri(binding)
                 permitted = entry.verdict == PERMITTED
                 for reason in dict.fromkeys(entry.reasons):
                     denials[reason] = denials.get(reason, 0) + 1
                 if permitted:
-                    yield node, AFF.permittedBinding, binding
+                    yield node, aff("permittedBinding"), binding_node
                 if all_bindings:
-                    yield node, AFF.hasBinding, binding
+                    yield node, aff("hasBinding"), binding_node
                 if permitted or all_bindings:
-                    yield from _binding_triples(binding, entry, ns, assigned)
+                    yield from _binding_triples(binding_node, entry, ns, assigned, terms)
                 if all_bindings:
-                    yield from _judged_binding_triples(binding, entry, action, ns)
+                    yield from _judged_binding_triples(binding, entry, action, ns, terms)
             for number, (reason, count) in enumerate(denials.items(), 1):
-                denial = ns[f"{name}/denial/{number}"]
-                yield node, AFF.hasDenial, denial
-                yield denial, RDF.type, AFF.Denial
-                yield denial, AFF.reason, Literal(reason)
-                yield denial, AFF.deniedBindings, Literal(count, datatype=XSD.positiveInteger)
+                denial = terms.iri(f"{name}/denial/{number}")
+                yield node, aff("hasDenial"), denial
+                yield denial, a, aff("Denial")
+                yield denial, aff("reason"), terms.text(reason)
+                yield denial, aff("deniedBindings"), terms.count(count)
 
 
-def _binding_triples(binding: URIRef, entry: ActionVerdict, ns: Namespace, assigned: set) -> Iterator[tuple]:
+def _binding_triples(binding, entry: ActionVerdict, ns: str, assigned: dict, terms: Terms) -> Iterator[tuple]:
     """A binding and its role assignments (``<scene>#role/<role>/<object>``, asserted once per scene), but for the
     main and the hand, which every binding of an affordance shares (its aff:forMain, the scene's aff:Hand)."""
-    yield binding, RDF.type, AFF.Binding
+    aff = terms.aff
+    yield binding, terms.iri(str(RDF.type)), aff("Binding")
     for role, obj in sorted(entry.bindings.items()):
         if role in SHARED_ROLES:
             continue
-        assignment = ns[f"role/{role}/{obj}"]
-        if (role, obj) not in assigned:
-            assigned.add((role, obj))
-            yield assignment, RDF.type, AFF.RoleAssignment
-            yield assignment, AFF.assignedRole, AFF[role]
-            yield assignment, AFF.assignedObject, ns[obj]
-        yield binding, AFF.hasRoleAssignment, assignment
+        assignment = assigned.get((role, obj))
+        if assignment is None:
+            assignment = assigned[role, obj] = terms.iri(f"{ns}role/{role}/{obj}")
+            yield assignment, terms.iri(str(RDF.type)), aff("RoleAssignment")
+            yield assignment, aff("assignedRole"), aff(role)
+            yield assignment, aff("assignedObject"), terms.iri(ns + obj)
+        yield binding, aff("hasRoleAssignment"), assignment
 
 
-def _judged_binding_triples(binding: URIRef, entry: ActionVerdict, action, ns: Namespace) -> Iterator[tuple]:
+def _judged_binding_triples(binding: str, entry: ActionVerdict, action, ns: str, terms: Terms) -> Iterator[tuple]:
     """A binding's own verdict, reasons and bound steps (``.../binding/<n>/step/<i>``)."""
-    yield binding, AFF.hasVerdict, AFF[entry.verdict]
+    aff, node = terms.aff, terms.iri(binding)
+    yield node, aff("hasVerdict"), aff(entry.verdict)
     for reason in entry.reasons:
-        yield binding, AFF.reason, Literal(reason)
+        yield node, aff("reason"), terms.text(reason)
     for primitive in entry.primitives:
-        step = URIRef(f"{binding}/step/{primitive.index}")
-        yield step, RDF.type, AFF.BoundStep
-        yield step, AFF.ofStep, URIRef(action.steps[primitive.index - 1].iri)
-        yield step, AFF.boundIndex, Literal(primitive.index, datatype=XSD.positiveInteger)
-        yield step, RDFS.label, Literal(primitive.text)
+        step = terms.iri(f"{binding}/step/{primitive.index}")
+        yield step, terms.iri(str(RDF.type)), aff("BoundStep")
+        yield step, aff("ofStep"), terms.iri(action.steps[primitive.index - 1].iri)
+        yield step, aff("boundIndex"), terms.count(primitive.index)
+        yield step, terms.iri(str(RDFS.label)), terms.text(primitive.text)
         if primitive.object is not None:
-            yield step, AFF.boundObject, ns[primitive.object]
-        yield binding, AFF.hasBoundStep, step
+            yield step, aff("boundObject"), terms.iri(ns + primitive.object)
+        yield node, aff("hasBoundStep"), step
 
 
 def add_affordances(graph: Graph, kb: KnowledgeBase, scene: Scene, analyses: Iterable[Analysis],
@@ -122,9 +127,10 @@ def full_graph(kb: KnowledgeBase, scene: Scene, engine: str = "oxigraph", main: 
     is not an object of the scene."""
     if engine != "oxigraph":
         return new_graph(full_triples(kb, scene, main, all_bindings), engine, graph_namespaces(scene))
-    # Oxigraph reads the ontology itself (pyoxigraph's RDF/XML parser, 25 times faster than rdflib's)
-    return new_graph(scene_triples(kb, scene, main, all_bindings), engine, graph_namespaces(scene),
-                     kb.oxigraph_triples)
+    # Oxigraph reads the ontology itself (pyoxigraph's RDF/XML parser, 25 times faster than rdflib's), and the
+    # affordances are made as pyoxigraph's terms directly
+    triples = scene_triples(kb, scene, main, all_bindings, OXIGRAPH_TERMS)
+    return new_graph((), engine, graph_namespaces(scene), chain(kb.oxigraph_triples, triples))
 
 
 def full_triples(kb: KnowledgeBase, scene: Scene, main: str | None = None,
@@ -134,12 +140,14 @@ def full_triples(kb: KnowledgeBase, scene: Scene, main: str | None = None,
     return chain(kb.graph, rest)
 
 
-def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_bindings: bool) -> Iterator[tuple]:
-    """The scene's triples and its affordances' (the arguments checked and the scene analysed first), without the
-    ontology's."""
+def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_bindings: bool,
+                  terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
+    """The scene's triples and its affordances', without the ontology's, made of ``terms`` (the arguments checked
+    and the scene analysed first)."""
     check_arguments(kb, scene)
     analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
-    return chain(scene_to_graph(scene), affordance_triples(kb, scene, analyses, all_bindings))
+    scene_part = (tuple(terms.convert(term) for term in triple) for triple in scene_to_graph(scene))
+    return chain(scene_part, affordance_triples(kb, scene, analyses, all_bindings, terms))
 
 
 def graph_namespaces(scene: Scene) -> tuple[tuple[str, Namespace], ...]:

@@ -11,7 +11,7 @@ from importlib.metadata import entry_points
 
 from .errors import AffordanceError, OutputError, QueryError, StoreError, one_line
 from .inputs import input_file, output_file, shown
-from .result_formats import FORMATS
+from .format_names import FORMATS
 from .text_table import format_table
 
 EXIT_BAD_INPUT = 2

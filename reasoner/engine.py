@@ -4,7 +4,8 @@ rdflib's, or rdflib's own in-memory store (SimpleMemory, the same order on every
 
 from __future__ import annotations
 
-from typing import Iterable
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
 
 import pyoxigraph as ox
 from oxrdflib import OxigraphStore
@@ -12,11 +13,37 @@ from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.graph import DATASET_DEFAULT_GRAPH_ID
 
 from .rdfxml import ordered_graph
+from .vocabulary import AFF
 
 #: The engines a full graph can be built for; the first is the default.
 ENGINES = ("oxigraph", "rdflib")
 #: rdflib's names of RDF serialisations, and Oxigraph's formats.
 OXIGRAPH_FORMATS = {"turtle": ox.RdfFormat.TURTLE, "xml": ox.RdfFormat.RDF_XML, "nt": ox.RdfFormat.N_TRIPLES}
+
+
+@dataclass(frozen=True)
+class Terms:
+    """How the graph builders make RDF terms for one engine: rdflib's, or pyoxigraph's directly (four times faster
+    to make than rdflib's, and no conversion after)."""
+
+    iri: Callable[[str], object]
+    text: Callable[[str], object]
+    count: Callable[[int], object]  # an xsd:positiveInteger
+    convert: Callable[[object], object]  # an rdflib term as one of these
+    _vocabulary: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def aff(self, name: str):
+        """The ontology's term ``aff:<name>`` (made once)."""
+        found = self._vocabulary.get(name)
+        if found is None:
+            found = self._vocabulary[name] = self.iri(AFF + name)
+        return found
+
+
+_POSITIVE = "http://www.w3.org/2001/XMLSchema#positiveInteger"
+RDFLIB_TERMS = Terms(URIRef, Literal, lambda n: Literal(n, datatype=URIRef(_POSITIVE)), lambda term: term)
+OXIGRAPH_TERMS = Terms(ox.NamedNode, ox.Literal, lambda n: ox.Literal(str(n), datatype=ox.NamedNode(_POSITIVE)),
+                       lambda term: to_oxigraph(term))
 
 
 def new_graph(triples: Iterable[tuple], engine: str = "oxigraph", namespaces: Iterable[tuple] = (),
@@ -31,7 +58,7 @@ def new_graph(triples: Iterable[tuple], engine: str = "oxigraph", namespaces: It
             graph.add(triple)
     elif engine == "oxigraph":
         store = ox.Store()
-        store.extend(ox.Quad(*triple) for triple in oxigraph_triples)
+        store.extend(ox.Quad(s, p, o) for s, p, o in oxigraph_triples)
         store.extend(ox.Quad(to_oxigraph(s), to_oxigraph(p), to_oxigraph(o)) for s, p, o in triples)
         graph = Graph(store=OxigraphStore(store=store), identifier=DATASET_DEFAULT_GRAPH_ID, bind_namespaces="core")
     else:
@@ -42,7 +69,10 @@ def new_graph(triples: Iterable[tuple], engine: str = "oxigraph", namespaces: It
 
 
 def to_oxigraph(term):
-    """An rdflib term (IRI, blank node, literal) as pyoxigraph's; a blank node keeps its label."""
+    """An rdflib term (IRI, blank node, literal) as pyoxigraph's (one of pyoxigraph's as it is); a blank node keeps
+    its label."""
+    if isinstance(term, (ox.NamedNode, ox.BlankNode, ox.Literal)):
+        return term
     if isinstance(term, URIRef):
         return ox.NamedNode(term)
     if isinstance(term, BNode):

@@ -24,14 +24,10 @@ from rdflib.plugins.sparql.results.jsonresults import termToJSON
 from rdflib.query import Result
 
 from .errors import QueryError
+from .format_names import FORMATS, GRAPH_FORMATS, ROW_FORMATS
 from .rdfxml import relabel_blank_nodes
 from .text_table import format_table
 
-#: Formats of rows and of yes-no answers (SELECT, ASK); ``table`` is for people, the others are the W3C's.
-ROW_FORMATS = ("table", "json", "xml", "csv", "tsv")
-#: Formats of graphs (CONSTRUCT, DESCRIBE).
-GRAPH_FORMATS = ("turtle", "ntriples")
-FORMATS = ROW_FORMATS + GRAPH_FORMATS
 _RDFLIB_GRAPH_FORMATS = {"turtle": "turtle", "ntriples": "nt"}
 _XSD_STRING = "http://www.w3.org/2001/XMLSchema#string"
 RESULTS_NAMESPACE = "http://www.w3.org/2005/sparql-results#"

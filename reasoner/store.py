@@ -24,7 +24,7 @@ from rdflib import Dataset, Literal, URIRef
 from rdflib.namespace import RDF, XSD
 
 from .affordance_graph import scene_triples
-from .engine import to_oxigraph
+from .engine import OXIGRAPH_TERMS, to_oxigraph
 from .errors import StoreError
 from .inputs import shown
 from .knowledge import KnowledgeBase
@@ -154,8 +154,9 @@ def observation_triples(kb: KnowledgeBase, scene: Scene, graph: str, stamp: str,
     node = URIRef(graph)
     meta = ((node, RDF.type, AFF.Observation), (node, AFF.observedScene, scene_node(scene.name)),
             (node, AFF.observedAt, Literal(stamp, datatype=XSD.dateTime)))
-    return [ox.Triple(to_oxigraph(s), to_oxigraph(p), to_oxigraph(o))
-            for s, p, o in chain(scene_triples(kb, scene, None, all_bindings), meta)]
+    meta_triples = ((to_oxigraph(s), to_oxigraph(p), to_oxigraph(o)) for s, p, o in meta)
+    return [ox.Triple(s, p, o) for s, p, o in chain(scene_triples(kb, scene, None, all_bindings, OXIGRAPH_TERMS),
+                                                     meta_triples)]
 
 
 def already_stored(location: str, scene_name: str, stamp: str, graph: str) -> StoreError:
