@@ -4,14 +4,14 @@ register under the entry-point group ``afford.commands`` (each a function ``regi
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
 from importlib.metadata import entry_points
 
-from .errors import AffordanceError, OutputError, QueryError, one_line
+from .errors import AffordanceError, OutputError, QueryError, StoreError, one_line
 from .inputs import input_file, output_file, shown
+from .format_names import FORMATS
 from .text_table import format_table
 
 EXIT_BAD_INPUT = 2
@@ -108,13 +108,18 @@ def _built_in_parser():
                               "output; off by default: a label is a name, not knowledge)")
     analyze.set_defaults(run=run_analyze)
 
-    sparql = sub.add_parser("sparql", help="run a SPARQL query over ontology, scene and inferred affordances")
-    sparql.add_argument("scene", help="scene file (.json or .ttl)")
-    sparql.add_argument("query", help="SPARQL 1.1 query file (.rq)")
+    sparql = sub.add_parser("sparql", help="run a SPARQL query over ontology, scene and inferred affordances, or over "
+                                           "a store of scenes")
+    sparql.add_argument("files", nargs="+", metavar="[SCENE] QUERY.rq",
+                        help="scene file (.json or .ttl) and SPARQL 1.1 query file (.rq); only the query with --store")
+    _store_options(sparql, "query the scenes of this store (afford store) instead of a scene")
     _ontology_option(sparql)
-    sparql.add_argument("--format", choices=("table", "csv"), default="table", help="output format (default table)")
+    sparql.add_argument("--format", choices=FORMATS, default=None,
+                        help="rows and yes-no answers: table (default), json, xml, csv or tsv (the W3C SPARQL 1.1 "
+                             "results formats); graphs (construct, describe): turtle (default) or ntriples")
     sparql.add_argument("--timeout", default=None, metavar="SECONDS",
                         help="end the query after this many seconds (default 60; 0: no limit)")
+    _graph_options(sparql)
     sparql.set_defaults(run=run_sparql)
 
     export = sub.add_parser("export", help="write ontology, scene and inferred affordances as one RDF document")
@@ -122,7 +127,22 @@ def _built_in_parser():
     _ontology_option(export)
     export.add_argument("--format", choices=("turtle", "xml"), required=True, help="RDF serialisation")
     export.add_argument("--output", "-o", help="file to write (default: standard output)")
+    _graph_options(export)
     export.set_defaults(run=run_export)
+
+    store = sub.add_parser("store", help="a persistent store of scenes and their affordances (Oxigraph, on disk)")
+    actions = store.add_subparsers(dest="store_command", required=True, metavar="ACTION")
+    add = actions.add_parser("add", help="record a scene with its affordances as one named graph")
+    add.add_argument("scene", help="scene file (.json or .ttl)")
+    add.add_argument("--observed", metavar="TIME", help="when it was observed, ISO 8601 (default: now; UTC if no zone)")
+    add.add_argument("--all-bindings", action="store_true", help="every binding of every action's roles (see sparql)")
+    _ontology_option(add)
+    listing = actions.add_parser("list", help="the scenes of the store, oldest first")
+    remove = actions.add_parser("remove", help="remove a scene (its named graph) from the store")
+    remove.add_argument("graph", help="the IRI of its named graph, as afford store list shows it")
+    for action in (add, listing, remove):
+        _store_options(action, "the store's folder (default: $XDG_DATA_HOME/affordances/store)")
+    store.set_defaults(run=run_store)
 
     table2 = sub.add_parser("table2", help="the paper's Table 2 reproduced from the shipped scenes")
     _ontology_option(table2)
@@ -139,6 +159,40 @@ def _built_in_parser():
 
 def _ontology_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ontology", help="ontology file in RDF/XML (default: the shipped ontology)")
+
+
+def _store_options(parser: argparse.ArgumentParser, store_help: str) -> None:
+    """--store DIR, or --endpoint URL [--graph-store URL]: where the scenes of afford store are kept."""
+    parser.add_argument("--store", metavar="DIR", help=store_help)
+    parser.add_argument("--endpoint", metavar="URL", help="a SPARQL 1.1 endpoint (query URL) holding the scenes instead")
+    parser.add_argument("--graph-store", metavar="URL",
+                        help="the endpoint's Graph Store Protocol URL (default: 'store' beside the query URL, as "
+                             "Oxigraph server has it)")
+
+
+def _scenes(args):
+    """The store the arguments name, opened: an Endpoint (--endpoint), or the on-disk store (--store, or the
+    default folder); a context manager."""
+    from contextlib import nullcontext
+
+    if args.endpoint is not None:
+        from .endpoint import DEFAULT_TIMEOUT, Endpoint
+
+        if args.store is not None:
+            raise StoreError("give --store or --endpoint, not both")
+        seconds = getattr(args, "seconds", None) or DEFAULT_TIMEOUT
+        return nullcontext(Endpoint(args.endpoint, args.graph_store, seconds))
+    from .store import open_store
+
+    return open_store(args.store)
+
+
+def _graph_options(parser: argparse.ArgumentParser) -> None:
+    """The options that choose what the full graph holds (reasoner.affordance_graph.full_graph)."""
+    parser.add_argument("--main", help="the affordances of this object only (default: of every object)")
+    parser.add_argument("--all-bindings", action="store_true",
+                        help="every binding of every action's roles with its own verdict, reasons and bound steps "
+                             "(default: the permitted bindings, and the others' reasons grouped)")
 
 
 def run_analyze(args) -> int:
@@ -206,7 +260,7 @@ def _print_grounding(entry, grounding) -> None:
 
 
 def run_sparql(args) -> int:
-    """afford sparql: the rows of a query over ontology, scene and affordances, as a table or CSV; the query ends
+    """afford sparql: the answer of a query over ontology, scene and affordances, in --format; the query ends
     after --timeout seconds (60 by default)."""
     from .affordance_graph import full_graph
     from .knowledge import load_knowledge_base
@@ -214,15 +268,65 @@ def run_sparql(args) -> int:
     from .scene import read_scene
 
     seconds = _seconds(args.timeout, DEFAULT_TIME_LIMIT)
-    path = input_file(args.query, "query file", QueryError)
+    stored = args.store is not None or args.endpoint is not None
+    wanted = 1 if stored else 2
+    if len(args.files) != wanted:
+        raise QueryError("afford sparql takes a scene file and a query file, or a query file alone with --store or "
+                         f"--endpoint (got {len(args.files)} files)")
+    path = input_file(args.files[-1], "query file", QueryError)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise QueryError(f"{path}: cannot be read as a text file ({error})") from None
-    scene = read_scene(args.scene)
-    graph = full_graph(load_knowledge_base(args.ontology), scene)
+    if stored:
+        args.seconds = seconds
+
+        def answer() -> str:  # the store is opened in the limited process: a fork takes no RocksDB threads along
+            with _scenes(args) as scenes:
+                return scenes.query(text, str(path), args.format)
+
+        sys.stdout.write(with_time_limit(answer, seconds, str(path)))
+        return 0
+    scene = read_scene(args.files[0])
+    graph = full_graph(load_knowledge_base(args.ontology), scene, main=args.main, all_bindings=args.all_bindings)
     sys.stdout.write(with_time_limit(lambda: sparql_text(text, graph, str(path), args.format), seconds, str(path)))
     return 0
+
+
+def run_store(args) -> int:
+    """afford store add | list | remove: record scenes in a store, list them, remove one."""
+    if args.store_command == "add":
+        from .knowledge import load_knowledge_base
+        from .scene import read_scene
+
+        scene = read_scene(args.scene)
+        kb = load_knowledge_base(args.ontology)
+        observed = _observed(args.observed)
+        with _scenes(args) as store:
+            seen = store.add(kb, scene, observed, all_bindings=args.all_bindings)
+        print(f"added scene {seen.scene!r} observed at {seen.observed} as <{seen.graph}> ({seen.triples:,} triples)")
+    elif args.store_command == "list":
+        with _scenes(args) as store:
+            rows = [(f"<{o.graph}>", o.scene, o.observed, f"{o.triples:,}") for o in store.observations()]
+        print(format_table(("graph", "scene", "observed", "triples"), rows))
+    else:
+        with _scenes(args) as store:
+            gone = store.remove(args.graph)
+        print(f"removed scene {gone.scene!r} observed at {gone.observed} (<{gone.graph}>)")
+    return 0
+
+
+def _observed(given: str | None):
+    """--observed as an aware datetime (UTC when it names no zone), or None; StoreError for no ISO 8601 time."""
+    from datetime import datetime, timezone
+
+    if given is None:
+        return None
+    try:
+        when = datetime.fromisoformat(given)
+    except ValueError:
+        raise StoreError(f"--observed: not an ISO 8601 time, such as 2026-05-01T12:00:00Z: {shown(given)!r}") from None
+    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
 
 
 def _seconds(given: str | None, default: float) -> float:
@@ -238,65 +342,35 @@ def _seconds(given: str | None, default: float) -> float:
     return seconds
 
 
-def sparql_text(text: str, graph, source: str, form: str = "table") -> str:
-    """What ``afford sparql`` prints for the query ``text`` over ``graph``: true or false for a yes-no query, Turtle
-    for a graph, rows as a table or CSV for a query of rows. Blank nodes are labelled by their order in the
-    output (_:b1, _:b2, ...), so that the same query prints the same text on every run (rdflib draws their labels
-    at random)."""
-    import io
+def sparql_text(text: str, graph, source: str, form: str | None = None) -> str:
+    """What ``afford sparql`` prints for the query ``text`` over ``graph`` in the format ``form`` (see
+    reasoner.result_formats: rows as a table, JSON, XML, CSV or TSV; a yes-no answer in each; a graph as Turtle or
+    N-Triples; None: table, or Turtle for a graph). The same query over the same graph prints the same bytes on
+    every run."""
+    from . import result_formats as formats
+    from .queries import evaluate, parse_user_query, query_form
 
-    from rdflib.compare import to_canonical_graph
+    query = parse_user_query(text, source)
+    form = formats.check_format(query_form(query), form, source)  # before the work
+    result = evaluate(query, graph, source, text)
+    # a graph is written with the queried graph's prefixes, a table's IRIs shortened by them
+    return formats.write_answer(result, query.algebra, form, graph.namespaces(),
+                                lambda term: formats.short_term(term, graph))
 
-    from .queries import run_text
-    from .rdfxml import relabel_blank_nodes
-
-    result = run_text(text, graph, source)
-    if result.type == "ASK":
-        return "true\n" if result.askAnswer else "false\n"
-    if result.type != "SELECT":
-        # blank nodes made by the query's template come in an order that Python's hashing decides: label them by
-        # the graph's structure (rdflib's canonical labelling), and the serializer's sorting does the rest
-        found = relabel_blank_nodes(to_canonical_graph(result.graph), ordered=True)
-        for prefix, namespace in graph.namespaces():  # the prefixes of the queried graph (aff:, scene: ...)
-            found.bind(prefix, namespace, override=False)
-        return found.serialize(format="turtle")
-    header = [str(v) for v in result.vars]
-    labels: dict = {}
-    rows = [tuple("" if value is None else _short(value, graph, labels) for value in row) for row in result]
-    if form == "csv":
-        out = io.StringIO()
-        writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(header)
-        writer.writerows(rows)
-        return out.getvalue()
-    return format_table(header, rows) + "\n"
-
-
-def _short(value, graph, labels: dict) -> str:
-    """A term as text: IRIs as prefixed names where a prefix is bound, literals as their lexical form, blank nodes
-    as _:b1, _:b2, ... in the order they come (``labels`` holds the ones given)."""
-    from rdflib import BNode, URIRef
-
-    if isinstance(value, BNode):
-        return labels.setdefault(value, f"_:b{len(labels) + 1}")
-    if isinstance(value, URIRef):
-        try:
-            return graph.namespace_manager.normalizeUri(value)
-        except ValueError:
-            return str(value)
-    return str(value)
 
 
 def run_export(args) -> int:
-    """afford export: ontology, scene and affordances as one Turtle or RDF/XML document."""
-    from .affordance_graph import full_graph
+    """afford export: ontology, scene and affordances as one Turtle or RDF/XML document (Oxigraph's serializers)."""
+    from .affordance_graph import full_triples, graph_namespaces
+    from .engine import serialize
     from .knowledge import load_knowledge_base
     from .scene import read_scene
 
     output = None if args.output is None else output_file(args.output, "--output")  # checked before any work
     scene = read_scene(args.scene)
-    graph = full_graph(load_knowledge_base(args.ontology), scene)
-    text = graph.serialize(format=args.format)
+    kb = load_knowledge_base(args.ontology)
+    triples = full_triples(kb, scene, args.main, args.all_bindings)
+    text = serialize(triples, args.format, (*kb.graph.namespaces(), *graph_namespaces(scene)))
     if output is not None:
         try:
             output.write_text(text, encoding="utf-8")
