@@ -40,7 +40,7 @@ RUN = """
 import json, resource, sys, time
 started = time.perf_counter()
 from reasoner.affordance_graph import full_graph
-from reasoner.cli import sparql_text
+from reasoner.result_formats import sparql_text
 from reasoner.knowledge import load_knowledge_base
 from reasoner.scene import read_scene
 scene_path, query_path, engine, all_bindings = sys.argv[1:5]

@@ -265,6 +265,7 @@ def run_sparql(args) -> int:
     from .affordance_graph import full_graph
     from .knowledge import load_knowledge_base
     from .queries import DEFAULT_TIME_LIMIT, with_time_limit
+    from .result_formats import sparql_text
     from .scene import read_scene
 
     seconds = _seconds(args.timeout, DEFAULT_TIME_LIMIT)
@@ -340,23 +341,6 @@ def _seconds(given: str | None, default: float) -> float:
     if not (0 <= seconds < float("inf")):
         raise QueryError(f"--timeout: expected a number of seconds, 0 or more (0: no limit), got {shown(given)!r}")
     return seconds
-
-
-def sparql_text(text: str, graph, source: str, form: str | None = None) -> str:
-    """What ``afford sparql`` prints for the query ``text`` over ``graph`` in the format ``form`` (see
-    reasoner.result_formats: rows as a table, JSON, XML, CSV or TSV; a yes-no answer in each; a graph as Turtle or
-    N-Triples; None: table, or Turtle for a graph). The same query over the same graph prints the same bytes on
-    every run."""
-    from . import result_formats as formats
-    from .queries import evaluate, parse_user_query, query_form
-
-    query = parse_user_query(text, source)
-    form = formats.check_format(query_form(query), form, source)  # before the work
-    result = evaluate(query, graph, source, text)
-    # a graph is written with the queried graph's prefixes, a table's IRIs shortened by them
-    return formats.write_answer(result, query.algebra, form, graph.namespaces(),
-                                lambda term: formats.short_term(term, graph))
-
 
 
 def run_export(args) -> int:

@@ -248,3 +248,17 @@ def _ntriples(term) -> str:
         return str(pyoxigraph.Literal(str(term), datatype=pyoxigraph.NamedNode(datatype)))
     raise QueryError(f"a term of unknown kind in the answer: {type(term).__name__}")
 
+
+def sparql_text(text: str, graph, source: str, form: str | None = None) -> str:
+    """What ``afford sparql`` prints for the query ``text`` over ``graph`` in the format ``form`` (see
+    reasoner.result_formats: rows as a table, JSON, XML, CSV or TSV; a yes-no answer in each; a graph as Turtle or
+    N-Triples; None: table, or Turtle for a graph). The same query over the same graph prints the same bytes on
+    every run."""
+    from .queries import evaluate, parse_user_query, query_form
+
+    query = parse_user_query(text, source)
+    form = check_format(query_form(query), form, source)  # before the work
+    result = evaluate(query, graph, source, text)
+    # a graph is written with the queried graph's prefixes, a table's IRIs shortened by them
+    return write_answer(result, query.algebra, form, graph.namespaces(),
+                                lambda term: short_term(term, graph))

@@ -124,7 +124,7 @@ class SceneStore:
         """The answer of the SPARQL query ``text`` over every graph of the store (their union as the default graph;
         GRAPH ?g for one observation), written as ``afford sparql`` writes it (see reasoner.result_formats);
         QueryError for a query that is refused or fails (an update among them: the store is only read here)."""
-        from .cli import sparql_text
+        from .result_formats import sparql_text
 
         return sparql_text(text, self.dataset, source, form)
 

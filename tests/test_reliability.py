@@ -122,7 +122,7 @@ CATASTROPHIC = 'SELECT ?x WHERE { BIND("aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa
 ], ids=["catastrophic regex in rdflib", "cartesian count in oxigraph"])
 def test_a_query_past_its_time_limit_ends_in_one_line(kb, query, engine):
     from reasoner.affordance_graph import full_graph
-    from reasoner.cli import sparql_text
+    from reasoner.result_formats import sparql_text
     from reasoner.queries import with_time_limit
 
     graph = full_graph(kb, read_scene(SCENES / "scene1.json"), engine)
@@ -213,7 +213,7 @@ THREADS = textwrap.dedent("""\
     sys.setswitchinterval(1e-5)  # switch threads often, to meet any race
     from reasoner.affordance_graph import full_graph
     from reasoner.analysis import analyse_all
-    from reasoner.cli import sparql_text
+    from reasoner.result_formats import sparql_text
     from reasoner.knowledge import load_knowledge_base
     from reasoner.scene import read_scene
 

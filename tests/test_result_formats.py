@@ -15,7 +15,8 @@ import pytest
 
 from conftest import ROOT, SCENES
 from reasoner.affordance_graph import full_graph
-from reasoner.cli import main, sparql_text
+from reasoner.cli import main
+from reasoner.result_formats import sparql_text
 from reasoner.errors import QueryError
 from reasoner.scene import make_scene, SceneObject
 
@@ -167,7 +168,7 @@ def test_rows_keep_the_queries_order_and_are_sorted_when_it_gives_none(graph):
 
 RUNS = """import sys
 from reasoner.affordance_graph import full_graph
-from reasoner.cli import sparql_text
+from reasoner.result_formats import sparql_text
 from reasoner.knowledge import load_knowledge_base
 from reasoner.scene import read_scene
 graph = full_graph(load_knowledge_base(), read_scene("scenes/scene2.json"))

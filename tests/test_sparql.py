@@ -199,7 +199,7 @@ def test_the_full_graph_is_kept_in_oxigraph_by_default(both_engines):
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 @pytest.mark.parametrize("form", ["table", "json", "xml", "csv", "tsv"])
 def test_oxigraph_and_rdflib_print_the_same_answer_to_each_example(both_engines, path, form):
-    from reasoner.cli import sparql_text
+    from reasoner.result_formats import sparql_text
 
     text = path.read_text(encoding="utf-8")
     oxigraph, rdflib = (sparql_text(text, graph, path.name, form) for graph in both_engines)
