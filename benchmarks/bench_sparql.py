@@ -28,7 +28,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from reasoner import queries  # noqa: E402
 from reasoner.engine import new_graph  # noqa: E402
 from reasoner.facts import read_facts  # noqa: E402
 from reasoner.scene import SceneObject, make_scene, read_scene, scene_to_graph  # noqa: E402
