@@ -5,6 +5,7 @@ The graph grows with what it says: one aff:Affordance per main object and action
 bindings of the action's roles, the bindings under which it is permitted (aff:permittedBinding, each an aff:Binding
 with its role assignments, the main and the hand left out) and the reasons of the others grouped (aff:hasDenial: one aff:Denial per reason, with the
 number of bindings that fail for it). Role assignments are shared: one node per role and object of the scene.
+A permitted binding of an action that object knowledge decided carries what held (aff:knowledgeUsed, in words).
 Every binding with its own verdict, reasons and bound movement primitives (aff:hasBinding) on request
 (``all_bindings``), and the affordances of one main only with ``main``."""
 
@@ -93,6 +94,8 @@ def _binding_triples(binding, entry: ActionVerdict, ns: str, assigned: dict, ter
             yield assignment, aff("assignedRole"), aff(role)
             yield assignment, aff("assignedObject"), terms.iri(ns + obj)
         yield binding, aff("hasRoleAssignment"), assignment
+    for text in entry.knowledge:  # what object knowledge contributed (reasoner.object_knowledge)
+        yield binding, aff("knowledgeUsed"), terms.text(text)
 
 
 def _judged_binding_triples(binding: str, entry: ActionVerdict, action, ns: str, terms: Terms) -> Iterator[tuple]:

@@ -167,6 +167,7 @@ def test_contradictory_knowledge_is_refused_in_one_line_naming_its_objects(kb, o
 
 def test_a_classification_is_cached_and_not_made_again(kb, monkeypatch):
     scene = read_scene(KITCHEN)
+    object_knowledge._decided.cache_clear()  # decided afresh here, so that this test's cache folder holds it
     first = analyse(kb, scene, "cup").entries("stir")[0]
     object_knowledge._decided.cache_clear()  # a new process, as it were: only the disk cache is left
 
@@ -193,3 +194,18 @@ def test_afford_analyze_shows_the_knowledge_used(tmp_path):
                            "cup", "--categories-from-labels"], capture_output=True, text=True, cwd=ROOT,
                           env={**os.environ, "XDG_CACHE_HOME": str(tmp_path)})
     assert text.returncode == 0 and "note: cup: the label 'cup' is taken as its category" in text.stdout
+
+
+def test_the_sparql_example_lists_the_knowledge_each_permitted_action_took(kb):
+    from reasoner.affordance_graph import full_graph
+    from reasoner.result_formats import sparql_text
+
+    text = (ROOT / "queries" / "examples" / "decided_by_knowledge.rq").read_text()
+    answer = json.loads(sparql_text(text, full_graph(kb, read_scene(KITCHEN)), "decided_by_knowledge.rq", "json"))
+    rows = {(row["object"]["value"], row["action"]["value"], row["knowledge"]["value"])
+            for row in answer["results"]["bindings"]}
+    for (action, main, _, _), knowledge in PERMITTED_CELLS.items():
+        assert {(main, action, text) for text in knowledge} <= rows
+    analysis = {main: analyse(kb, read_scene(KITCHEN), main) for main in {row[0] for row in rows}}
+    for main, action, used in rows:  # and nothing the analysis does not say
+        assert any(used in entry.knowledge for entry in analysis[main].entries(action) if entry.verdict == PERMITTED)

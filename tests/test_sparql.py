@@ -21,14 +21,23 @@ QUERY_FILES = sorted(path for path in (ROOT / "queries").rglob("*.rq") if path.s
 STORE_QUERY_FILES = sorted(ROOT / "queries" / f"{name}.rq" for name in STORE_QUERIES)
 
 
-@pytest.fixture(scope="module")
-def graphs(kb):
-    """For scene 2: the graph of ontology, scene and affordances in rdflib's store, and the same triples in a
-    store of pyoxigraph's own."""
-    graph = full_graph(kb, read_scene(SCENES / "scene2.json"), engine="rdflib")
+#: The scene a query is tried on where scene 2 gives it no rows (scene 2 states no object knowledge).
+QUERY_SCENES = {"decided_by_knowledge": "knowledge/kitchen.json"}
+
+
+def _both_stores(kb, name: str):
+    """The graph of ontology, scene and affordances of a scene in rdflib's store, and the same triples in a store of
+    pyoxigraph's own."""
+    graph = full_graph(kb, read_scene(SCENES / name), engine="rdflib")
     store = pyoxigraph.Store()
     store.load(graph.serialize(format="nt").encode("utf-8"), format=pyoxigraph.RdfFormat.N_TRIPLES)
     return graph, store
+
+
+@pytest.fixture(scope="module")
+def graphs(kb):
+    """For scene 2: :func:`_both_stores`."""
+    return _both_stores(kb, "scene2.json")
 
 
 def _rdflib_text(term) -> str:
@@ -59,8 +68,8 @@ def test_every_shipped_query_file_is_found():
 
 
 @pytest.mark.parametrize("path", QUERY_FILES, ids=[p.stem for p in QUERY_FILES])
-def test_a_second_engine_gives_the_same_rows(graphs, path):
-    graph, store = graphs
+def test_a_second_engine_gives_the_same_rows(graphs, kb, path):
+    graph, store = graphs if path.stem not in QUERY_SCENES else _both_stores(kb, QUERY_SCENES[path.stem])
     text = path.read_text(encoding="utf-8")
     mine = Counter(tuple(_rdflib_text(value) for value in row) for row in graph.query(text))
     solutions = store.query(text)
