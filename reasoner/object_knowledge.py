@@ -138,7 +138,7 @@ def scene_knowledge(kb: KnowledgeBase, scene: Scene, categories_from_labels: boo
 def _decided(kb: KnowledgeBase, scene: Scene, categories_from_labels: bool) -> SceneKnowledge:
     layer = knowledge_layer(kb)
     types, facts, notes = _resolved(layer, scene, categories_from_labels)
-    targets = sorted({obj for obj, iris in types.items() if iris}
+    targets = sorted({obj for obj, iris in types.items() if iris} | {scene.hand}  # the hand is typed aff:Hand
                      | {subject for subject, *_ in facts} | {fact[4] for fact in facts if not fact[3]})
     probes = _probes(layer, targets)
     key = hashlib.sha256(json.dumps([layer.digest, sorted(types.items()), sorted(facts), probes],
