@@ -14,12 +14,13 @@ from __future__ import annotations
 from itertools import chain, groupby
 from typing import Iterable, Iterator
 
-from rdflib import Graph, Literal, Namespace, URIRef
-from rdflib.namespace import RDF, RDFS, XSD
+from rdflib import Graph, Namespace
+from rdflib.namespace import RDF, RDFS
 
 from .analysis import Analysis, analyse, analyse_all, check_arguments
 from .engine import OXIGRAPH_TERMS, RDFLIB_TERMS, Terms, new_graph
 from .knowledge import KnowledgeBase
+from .object_knowledge import has_knowledge, knowledge_graph
 from .results import ActionVerdict, summary_verdict
 from .scene import Scene, scene_namespace, scene_node, scene_to_graph
 from .vocabulary import AFF, FIXED_KINDS, PERMITTED
@@ -145,11 +146,14 @@ def full_triples(kb: KnowledgeBase, scene: Scene, main: str | None = None,
 
 def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_bindings: bool,
                   terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
-    """The scene's triples and its affordances', without the ontology's, made of ``terms`` (the arguments checked
-    and the scene analysed first)."""
+    """The scene's triples (its object knowledge included: reasoner.object_knowledge.knowledge_graph) and its
+    affordances', without the ontology's, made of ``terms`` (the arguments checked and the scene analysed first)."""
     check_arguments(kb, scene)
     analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
-    scene_part = (tuple(terms.convert(term) for term in triple) for triple in scene_to_graph(scene))
+    scene_graph = scene_to_graph(scene)
+    if has_knowledge(scene):
+        scene_graph = chain(scene_graph, knowledge_graph(kb, scene))
+    scene_part = (tuple(terms.convert(term) for term in triple) for triple in scene_graph)
     return chain(scene_part, affordance_triples(kb, scene, analyses, all_bindings, terms))
 
 

@@ -102,6 +102,7 @@ def _built_in_parser():
     analyze.add_argument("--primary", help="id of the primary object (for actions that take it from the selection)")
     analyze.add_argument("--secondary", help="id of the secondary object (likewise)")
     _ontology_option(analyze)
+    _knowledge_option(analyze)
     analyze.add_argument("--json", action="store_true", help="print the result as JSON")
     analyze.add_argument("--categories-from-labels", action="store_true",
                          help="take an object's label as its category where it is a category's label (said in the "
@@ -114,6 +115,7 @@ def _built_in_parser():
                         help="scene file (.json or .ttl) and SPARQL 1.1 query file (.rq); only the query with --store")
     _store_options(sparql, "query the scenes of this store (afford store) instead of a scene")
     _ontology_option(sparql)
+    _knowledge_option(sparql)
     sparql.add_argument("--format", choices=FORMATS, default=None,
                         help="rows and yes-no answers: table (default), json, xml, csv or tsv (the W3C SPARQL 1.1 "
                              "results formats); graphs (construct, describe): turtle (default) or ntriples")
@@ -125,6 +127,7 @@ def _built_in_parser():
     export = sub.add_parser("export", help="write ontology, scene and inferred affordances as one RDF document")
     export.add_argument("scene", help="scene file (.json or .ttl)")
     _ontology_option(export)
+    _knowledge_option(export)
     export.add_argument("--format", choices=("turtle", "xml"), required=True, help="RDF serialisation")
     export.add_argument("--output", "-o", help="file to write (default: standard output)")
     _graph_options(export)
@@ -137,6 +140,7 @@ def _built_in_parser():
     add.add_argument("--observed", metavar="TIME", help="when it was observed, ISO 8601 (default: now; UTC if no zone)")
     add.add_argument("--all-bindings", action="store_true", help="every binding of every action's roles (see sparql)")
     _ontology_option(add)
+    _knowledge_option(add)
     listing = actions.add_parser("list", help="the scenes of the store, oldest first")
     remove = actions.add_parser("remove", help="remove a scene (its named graph) from the store")
     remove.add_argument("graph", help="the IRI of its named graph, as afford store list shows it")
@@ -159,6 +163,23 @@ def _built_in_parser():
 
 def _ontology_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ontology", help="ontology file in RDF/XML (default: the shipped ontology)")
+
+
+def _knowledge_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--knowledge", metavar="FILE", help="object knowledge about the scene's objects in RDF (.ttl, "
+                        ".nt, .owl or .rdf), added to what the scene states (docs/knowledge.md)")
+
+
+def _read_scene(path: str, knowledge: str | None):
+    """The scene file at ``path``, with the knowledge file ``knowledge`` (if given) added."""
+    from .scene import read_scene
+
+    scene = read_scene(path)
+    if knowledge is None:
+        return scene
+    from .knowledge_file import read_knowledge
+
+    return read_knowledge(knowledge, scene)
 
 
 def _store_options(parser: argparse.ArgumentParser, store_help: str) -> None:
@@ -200,9 +221,8 @@ def run_analyze(args) -> int:
     from .analysis import analyse
     from .grounding import ground_analysis
     from .knowledge import load_knowledge_base
-    from .scene import read_scene
 
-    scene = read_scene(args.scene)
+    scene = _read_scene(args.scene, args.knowledge)
     kb = load_knowledge_base(args.ontology)
     result = analyse(kb, scene, args.main, args.primary, args.secondary,
                      categories_from_labels=args.categories_from_labels)
@@ -266,7 +286,6 @@ def run_sparql(args) -> int:
     from .knowledge import load_knowledge_base
     from .queries import DEFAULT_TIME_LIMIT, with_time_limit
     from .result_formats import sparql_text
-    from .scene import read_scene
 
     seconds = _seconds(args.timeout, DEFAULT_TIME_LIMIT)
     stored = args.store is not None or args.endpoint is not None
@@ -288,7 +307,7 @@ def run_sparql(args) -> int:
 
         sys.stdout.write(with_time_limit(answer, seconds, str(path)))
         return 0
-    scene = read_scene(args.files[0])
+    scene = _read_scene(args.files[0], args.knowledge)
     graph = full_graph(load_knowledge_base(args.ontology), scene, main=args.main, all_bindings=args.all_bindings)
     sys.stdout.write(with_time_limit(lambda: sparql_text(text, graph, str(path), args.format), seconds, str(path)))
     return 0
@@ -298,9 +317,8 @@ def run_store(args) -> int:
     """afford store add | list | remove: record scenes in a store, list them, remove one."""
     if args.store_command == "add":
         from .knowledge import load_knowledge_base
-        from .scene import read_scene
 
-        scene = read_scene(args.scene)
+        scene = _read_scene(args.scene, args.knowledge)
         kb = load_knowledge_base(args.ontology)
         observed = _observed(args.observed)
         with _scenes(args) as store:
@@ -348,10 +366,9 @@ def run_export(args) -> int:
     from .affordance_graph import full_triples, graph_namespaces
     from .engine import serialize
     from .knowledge import load_knowledge_base
-    from .scene import read_scene
 
     output = None if args.output is None else output_file(args.output, "--output")  # checked before any work
-    scene = read_scene(args.scene)
+    scene = _read_scene(args.scene, args.knowledge)
     kb = load_knowledge_base(args.ontology)
     triples = full_triples(kb, scene, args.main, args.all_bindings)
     text = serialize(triples, args.format, (*kb.graph.namespaces(), *graph_namespaces(scene)))

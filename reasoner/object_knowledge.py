@@ -20,7 +20,9 @@ import tempfile
 from contextlib import redirect_stderr
 from dataclasses import dataclass
 from functools import lru_cache
+from itertools import count
 from pathlib import Path
+from typing import Iterator
 
 from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.collection import Collection
@@ -321,8 +323,10 @@ def _classify(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list, pro
     node[ANY_OBJECT] = URIRef(scene_namespace(scene.name)["any-object/1"])  # ids have no '/': no object's IRI
     graph.add((node[ANY_OBJECT], RDF.type, OWL.NamedIndividual))
     graph.add((node[ANY_OBJECT], RDF.type, AFF.SceneObject))
+    blanks = (BNode(f"fact{number}") for number in count())
     for subject, negated, relation, some, target in facts:
-        _assert_fact(graph, node[subject], negated, URIRef(relation), some, URIRef(target) if some else node[target])
+        _assert_fact(graph, blanks, node[subject], negated, URIRef(relation), some,
+                     URIRef(target) if some else node[target])
     members = BNode()
     Collection(graph, members, list(node.values()))
     different = BNode()
@@ -359,21 +363,42 @@ def _classify(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list, pro
                 for obj, individual in individuals.items() if obj != ANY_OBJECT}
 
 
-def _assert_fact(graph: Graph, subject, negated: bool, relation, some: bool, target) -> None:
-    """One fact as OWL: an assertion, a someValuesFrom type, or their negations (docs/knowledge.md, Turtle)."""
+def knowledge_graph(kb: KnowledgeBase, scene: Scene) -> Graph:
+    """The object knowledge ``scene`` states, as RDF about its objects' IRIs (reasoner.scene.scene_namespace): each
+    category an ``rdf:type`` of the ontology's class, each fact in the OWL form that
+    reasoner.scene.knowledge_from_graph reads back (docs/knowledge.md, "Turtle"); blank nodes named in order, so that
+    the same scene gives the same document. SceneError for a name the ontology lacks, as :func:`scene_knowledge`."""
+    layer = knowledge_layer(kb)
+    types, facts, _ = _resolved(layer, scene, False)
+    ns = scene_namespace(scene.name)
+    graph = Graph()
+    for obj in scene.ids:
+        for iri in types.get(obj, ()):
+            graph.add((ns[obj], RDF.type, URIRef(iri)))
+    blanks = (BNode(f"knowledge{number}") for number in count())
+    for subject, negated, relation, some, target in facts:
+        _assert_fact(graph, blanks, ns[subject], negated, URIRef(relation), some,
+                     URIRef(target) if some else ns[target])
+    return graph
+
+
+def _assert_fact(graph: Graph, blanks: Iterator[BNode], subject, negated: bool, relation, some: bool,
+                 target) -> None:
+    """One fact as OWL: an assertion, a someValuesFrom type, or their negations (docs/knowledge.md, Turtle); its
+    blank nodes taken from ``blanks``."""
     if some:
-        restriction = BNode()
+        restriction = next(blanks)
         graph.add((restriction, RDF.type, OWL.Restriction))
         graph.add((restriction, OWL.onProperty, relation))
         graph.add((restriction, OWL.someValuesFrom, target))
         if negated:
-            complement = BNode()
+            complement = next(blanks)
             graph.add((complement, RDF.type, OWL.Class))
             graph.add((complement, OWL.complementOf, restriction))
             restriction = complement
         graph.add((subject, RDF.type, restriction))
     elif negated:
-        assertion = BNode()
+        assertion = next(blanks)
         graph.add((assertion, RDF.type, OWL.NegativePropertyAssertion))
         graph.add((assertion, OWL.sourceIndividual, subject))
         graph.add((assertion, OWL.assertionProperty, relation))

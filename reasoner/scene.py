@@ -26,8 +26,8 @@ from functools import lru_cache
 from pathlib import Path
 from urllib.parse import quote
 
-from rdflib import Graph, Literal, Namespace, URIRef
-from rdflib.namespace import RDF, RDFS, XSD
+from rdflib import BNode, Graph, Literal, Namespace, URIRef
+from rdflib.namespace import OWL, RDF, RDFS, XSD
 
 from . import queries
 from .errors import SceneError
@@ -296,7 +296,7 @@ def read_scene(path: str | Path) -> Scene:
             with quiet_rdflib():
                 graph.parse(path, format="turtle")
         except Exception as error:  # rdflib's Turtle parser raises several unrelated exception types
-            raise SceneError(f"{path}: not valid Turtle ({_turtle_reason(error)})") from None
+            raise SceneError(f"{path}: not valid Turtle ({turtle_reason(error)})") from None
         return scene_from_graph(graph, str(path), default_name=path.stem)
     scene = scene_from_dict(read_json(path, "valid JSON", SceneError), str(path), default_name=path.stem)
     if scene.clouds is not None:
@@ -305,7 +305,7 @@ def read_scene(path: str | Path) -> Scene:
     return scene
 
 
-def _turtle_reason(error: Exception) -> str:
+def turtle_reason(error: Exception) -> str:
     """rdflib's reason for rejecting a Turtle file, on one line: where, and what it expected (the quoted text that
     follows it left out)."""
     text = " ".join(str(error).split(" in:")[0].split())
@@ -430,8 +430,8 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
     """Read a scene asserted in RDF (the Turtle form): aff:SceneObject / aff:Hand individuals with aff:objectId
     (or the IRI's last part as id), aff:restsOn, aff:touches; at most one aff:Scene with aff:sceneName. Object
     knowledge: another ``rdf:type`` in the ontology's namespace names a category (``a aff:Cup``), another property
-    of that namespace towards a scene object a fact (``aff:contains <#water>``); the ontology checks both when an
-    analysis reads them. (The negated and "some" facts of the JSON form have no Turtle form here yet.)"""
+    of that namespace towards a scene object a fact (``aff:contains <#water>``), and the other fact forms as OWL
+    writes them (:func:`knowledge_from_graph`); the ontology checks all of it when an analysis reads them."""
     scenes = set(graph.subjects(RDF.type, AFF.Scene))
     if len(scenes) > 1:
         raise SceneError(f"{source}: the file describes {len(scenes)} scenes; give one per file")
@@ -449,30 +449,24 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
     for predicate in (AFF.objectId, AFF.restsOn, AFF.touches, AFF.inScene):
         for subject in graph.subjects(predicate, None):
             if subject not in typed:
-                raise SceneError(f"{source}: {_iri_tail(subject)!r} has {_prefixed(predicate)} but is not typed "
+                raise SceneError(f"{source}: {iri_tail(subject)!r} has {_prefixed(predicate)} but is not typed "
                                  "aff:SceneObject or aff:Hand")
     for node in nodes:
         if not isinstance(node, URIRef):
             raise SceneError(f"{source}: a scene object is a blank node; give each object an IRI")
     ids: dict[URIRef, str] = {}
     for node in nodes:
-        where = f"object {_iri_tail(node)!r}"
+        where = f"object {iri_tail(node)!r}"
         given = _text(_single(graph, node, AFF.objectId, source, where), AFF.objectId, source, where, language=False)
-        ids[node] = given if given is not None else _iri_tail(node)
+        ids[node] = given if given is not None else iri_tail(node)
+    knowledge = knowledge_from_graph(graph, ids, source, TURTLE_OBJECT_PREDICATES)
     objects = []
     for node in nodes:
         where = f"object {ids[node]!r}"
-        facts = tuple(Fact(_iri_tail(predicate), ids[value])
-                      for predicate, value in sorted(graph.predicate_objects(node))
-                      if predicate not in TURTLE_OBJECT_PREDICATES and str(predicate).startswith(str(AFF))
-                      and value in ids)
-        _check_predicates(graph, node, TURTLE_OBJECT_PREDICATES | {AFF[fact.relation] for fact in facts}, source,
-                          where)
-        categories = tuple(sorted(_iri_tail(kind) for kind in graph.objects(node, RDF.type)
-                                  if kind not in SCENE_TYPES and str(kind).startswith(str(AFF))))
+        categories, facts = knowledge.get(ids[node], ((), ()))
         support = _single(graph, node, AFF.restsOn, source, where)
         if support is not None and support not in ids:
-            raise SceneError(f"{source}: {where} rests on {_iri_tail(support)!r}, which is not an aff:SceneObject")
+            raise SceneError(f"{source}: {where} rests on {iri_tail(support)!r}, which is not an aff:SceneObject")
         objects.append(SceneObject(
             ids[node], _text(_single(graph, node, RDFS.label, source, where), RDFS.label, source, where),
             ids.get(support), node in hands,
@@ -481,10 +475,58 @@ def scene_from_graph(graph: Graph, source: str = "scene", default_name: str = "s
     for a, b in graph.subject_objects(AFF.touches):
         for end in (a, b):
             if end not in ids:
-                raise SceneError(f"{source}: a touching pair names {_iri_tail(end)!r}, which is not an "
+                raise SceneError(f"{source}: a touching pair names {iri_tail(end)!r}, which is not an "
                                  "aff:SceneObject")
         touching.append((ids[a], ids[b]))
     return make_scene(name, objects, touching, None, None, source)
+
+
+def knowledge_from_graph(graph: Graph, ids: dict, source: str, allowed: set) -> dict:
+    """The object knowledge that ``graph`` states about the nodes of ``ids`` ({node: object id}), as {id:
+    (categories, facts)}, in OWL's forms (docs/knowledge.md, "Turtle"): ``a aff:Cup``; ``aff:contains <#water>``;
+    ``a [a owl:Restriction; owl:onProperty aff:contains; owl:someValuesFrom aff:Liquid]`` and its
+    ``[owl:complementOf ...]``; ``[] a owl:NegativePropertyAssertion; owl:sourceIndividual ...;
+    owl:assertionProperty ...; owl:targetIndividual ...``. Names are the IRIs' local names, checked against the
+    ontology later; SceneError for a property of a node that is neither in ``allowed`` nor a fact, or a form the
+    scene format does not read."""
+    found: dict[str, tuple[list, list]] = {}
+    for node, object_id in ids.items():
+        where = f"object {object_id!r}"
+        categories, facts = found.setdefault(object_id, ([], []))
+        for predicate, value in sorted(graph.predicate_objects(node)):
+            if predicate == RDF.type and isinstance(value, BNode):
+                facts.append(_type_fact(graph, value, source, where))
+            elif predicate == RDF.type:
+                if value not in SCENE_TYPES and str(value).startswith(str(AFF)):
+                    categories.append(iri_tail(value))
+            elif predicate not in allowed and str(predicate).startswith(str(AFF)) and value in ids:
+                facts.append(Fact(iri_tail(predicate), ids[value]))
+            elif predicate not in allowed:
+                raise SceneError(f"{source}: {where} has property <{predicate}>, which the scene format does not "
+                                 "define")
+    for assertion in sorted(graph.subjects(RDF.type, OWL.NegativePropertyAssertion)):
+        where = "a negative property assertion"
+        parts = [_single(graph, assertion, part, source, where)
+                 for part in (OWL.sourceIndividual, OWL.assertionProperty, OWL.targetIndividual)]
+        if parts[0] not in ids or parts[2] not in ids or not str(parts[1]).startswith(str(AFF)):
+            raise SceneError(f"{source}: {where} needs an owl:sourceIndividual and an owl:targetIndividual that are "
+                             "scene objects and an owl:assertionProperty of the ontology")
+        found[ids[parts[0]]][1].append(Fact(iri_tail(parts[1]), ids[parts[2]], negated=True))
+    return {object_id: (tuple(sorted(categories)), tuple(facts)) for object_id, (categories, facts) in found.items()
+            if categories or facts}
+
+
+def _type_fact(graph: Graph, node: BNode, source: str, where: str) -> Fact:
+    """The "some" fact that a type expression states (a someValuesFrom restriction, or its complement)."""
+    inner = graph.value(node, OWL.complementOf)
+    restriction = node if inner is None else inner
+    relation = graph.value(restriction, OWL.onProperty)
+    category = graph.value(restriction, OWL.someValuesFrom)
+    if (restriction, RDF.type, OWL.Restriction) not in graph or not all(
+            isinstance(term, URIRef) and str(term).startswith(str(AFF)) for term in (relation, category)):
+        raise SceneError(f"{source}: {where} has a type expression the scene format does not read (it reads "
+                         "owl:someValuesFrom restrictions on the ontology's relations, and their owl:complementOf)")
+    return Fact(iri_tail(relation), iri_tail(category), some=True, negated=inner is not None)
 
 
 def _single(graph: Graph, node, predicate: URIRef, source: str, where: str):
@@ -495,7 +537,7 @@ def _single(graph: Graph, node, predicate: URIRef, source: str, where: str):
     if predicate in (RDFS.label, RDFS.comment) and len(values) > 1:
         values = _one_language(values)
     if len(values) > 1:
-        listed = ", ".join(repr(_iri_tail(v) if isinstance(v, URIRef) else shown(v)) for v in sorted(values))
+        listed = ", ".join(repr(iri_tail(v) if isinstance(v, URIRef) else shown(v)) for v in sorted(values))
         raise SceneError(f"{source}: {where} has {len(values)} values of {_prefixed(predicate)} ({listed}); give one")
     return next(iter(values)) if values else None
 
@@ -519,7 +561,7 @@ def _one_language(texts: set) -> set:
 
 def _prefixed(predicate: URIRef) -> str:
     """A property of the scene format as its prefixed name: aff:objectId, rdfs:label ..."""
-    return ("rdfs:" if predicate in (RDFS.label, RDFS.comment) else "aff:") + _iri_tail(predicate)
+    return ("rdfs:" if predicate in (RDFS.label, RDFS.comment) else "aff:") + iri_tail(predicate)
 
 
 def _check_predicates(graph: Graph, node, allowed: set, source: str, where: str) -> None:
@@ -527,7 +569,7 @@ def _check_predicates(graph: Graph, node, allowed: set, source: str, where: str)
         raise SceneError(f"{source}: {where} has property <{predicate}>, which the scene format does not define")
 
 
-def _iri_tail(node) -> str:
+def iri_tail(node) -> str:
     return re.split(r"[#/:]", str(node))[-1]
 
 
@@ -540,7 +582,7 @@ def _text(value, predicate: URIRef, source: str, where: str, language: bool = Tr
     if isinstance(value, Literal) and value.datatype in (None, XSD.string) and (language or not value.language):
         return str(value)
     kind = ("an IRI" if isinstance(value, URIRef) else "a literal with a language tag" if
-            isinstance(value, Literal) and value.language else f"a literal of type {_iri_tail(value.datatype)}"
+            isinstance(value, Literal) and value.language else f"a literal of type {iri_tail(value.datatype)}"
             if isinstance(value, Literal) else "a blank node")
     raise SceneError(f"{source}: {where} has {_prefixed(predicate)} {shown(value)!r}, {kind}; give a string, such as "
                      f"{_prefixed(predicate)} \"text\"")

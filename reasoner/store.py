@@ -12,6 +12,7 @@ rdflib stays the API of its queries (oxrdflib).
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass
 from itertools import chain
@@ -155,8 +156,12 @@ def observation_triples(kb: KnowledgeBase, scene: Scene, graph: str, stamp: str,
     meta = ((node, RDF.type, AFF.Observation), (node, AFF.observedScene, scene_node(scene.name)),
             (node, AFF.observedAt, Literal(stamp, datatype=XSD.dateTime)))
     meta_triples = ((to_oxigraph(s), to_oxigraph(p), to_oxigraph(o)) for s, p, o in meta)
-    return [ox.Triple(s, p, o) for s, p, o in chain(scene_triples(kb, scene, None, all_bindings, OXIGRAPH_TERMS),
-                                                     meta_triples)]
+    # a blank node (of the object knowledge) named after its graph: the same name in two graphs of a store would be
+    # one node in the union of them
+    prefix = hashlib.sha256(graph.encode("utf-8")).hexdigest()[:16]
+    own = lambda term: ox.BlankNode(prefix + term.value) if isinstance(term, ox.BlankNode) else term  # noqa: E731
+    return [ox.Triple(own(s), p, own(o)) for s, p, o in chain(scene_triples(kb, scene, None, all_bindings,
+                                                                              OXIGRAPH_TERMS), meta_triples)]
 
 
 def already_stored(location: str, scene_name: str, stamp: str, graph: str) -> StoreError:
