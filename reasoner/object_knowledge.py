@@ -30,6 +30,7 @@ from rdflib.namespace import OWL, RDF, RDFS
 
 from . import queries
 from .cache_files import cache_root, read_entry, write_entry
+from .conflicts import OutOfTests, minimal_conflict
 from .errors import OntologyError, SceneError
 from .knowledge import KnowledgeBase
 from .scene import Fact, Scene, scene_namespace
@@ -44,6 +45,8 @@ CACHE_VERSION = 2
 #: the same of each such object, so one individual answers for all of them, and an R value y probe is asked only
 #: for the objects knowledge is stated about or that a fact names (a scene of n objects asks far fewer than n).
 ANY_OBJECT = "*"
+#: The HermiT runs an inconsistency's explanation may take (each about a second; the error path only).
+CONFLICT_TESTS = 24
 
 
 @dataclass(frozen=True)
@@ -310,6 +313,33 @@ def _classify(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list, pro
     """One HermiT run: {object: [[probe, "holds"|"fails"], ...]}; SceneError if the knowledge is inconsistent."""
     import owlready2  # imported here: only a classification needs owlready2 and Java
 
+    graph, node = _hermit_graph(layer, scene, types, facts)
+    world = owlready2.World()
+    with tempfile.TemporaryDirectory(prefix="afford-knowledge-") as folder:
+        onto = _loaded(world, graph, Path(folder))
+        aff = world.get_namespace(str(AFF))
+        individuals = {obj: world[str(node[obj])] for obj in node}
+        asked = []
+        with onto:
+            for index, probe in enumerate(probes):
+                expression = _expression(world, aff, probe, individuals)
+                yes = owlready2.types.new_class(f"probe_{index}", (owlready2.Thing,))
+                yes.equivalent_to.append(expression)
+                no = owlready2.types.new_class(f"probe_not_{index}", (owlready2.Thing,))
+                no.equivalent_to.append(owlready2.Not(expression))
+                asked.append((probe, yes, no))
+            consistent = _reasoned(world)
+        if not consistent:  # explained outside the ontology's block: the explanation makes worlds of its own
+            raise SceneError(f"scene {scene.name!r}: the object knowledge contradicts itself or the ontology "
+                             f"(HermiT finds it inconsistent): {_conflict(layer, scene, types, facts)}")
+        return {obj: [[probe, HOLDS if isinstance(individual, yes) else FAILS] for probe, yes, no in asked
+                      if isinstance(individual, yes) or isinstance(individual, no)]
+                for obj, individual in individuals.items() if obj != ANY_OBJECT}
+
+
+def _hermit_graph(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list) -> tuple[Graph, dict]:
+    """The knowledge module with the scene's objects as individuals (all different, the hand typed aff:Hand, one
+    more for ANY_OBJECT), the categories ``types`` and the ``facts``; and the node of each object."""
     graph = Graph()
     graph.parse(data=layer.module, format="nt")
     node = {obj: URIRef(scene_namespace(scene.name)[obj]) for obj in scene.ids}
@@ -332,35 +362,71 @@ def _classify(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list, pro
     different = BNode()
     graph.add((different, RDF.type, OWL.AllDifferent))
     graph.add((different, OWL.distinctMembers, members))
-    world = owlready2.World()
-    with tempfile.TemporaryDirectory(prefix="afford-knowledge-") as folder:
-        path = Path(folder) / "knowledge.owl"
-        graph.serialize(path, format="xml")
-        with redirect_stderr(io.StringIO()):
-            onto = world.get_ontology(path.resolve().as_uri()).load()
-        aff = world.get_namespace(str(AFF))
-        individuals = {obj: world[str(node[obj])] for obj in node}
-        asked = []
-        with onto:
-            for index, probe in enumerate(probes):
-                expression = _expression(world, aff, probe, individuals)
-                yes = owlready2.types.new_class(f"probe_{index}", (owlready2.Thing,))
-                yes.equivalent_to.append(expression)
-                no = owlready2.types.new_class(f"probe_not_{index}", (owlready2.Thing,))
-                no.equivalent_to.append(owlready2.Not(expression))
-                asked.append((probe, yes, no))
-            try:
-                owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
-            except owlready2.OwlReadyInconsistentOntologyError:
-                stated = sorted({subject for subject, *_ in facts} | {obj for obj, iris in types.items() if iris})
-                raise SceneError(f"scene {scene.name!r}: the object knowledge contradicts itself or the ontology "
-                                 f"(HermiT finds it inconsistent); it is stated about {', '.join(stated)}") from None
-            except FileNotFoundError:
-                raise OntologyError("deciding object knowledge needs Java (HermiT), and no 'java' is on the "
-                                    "PATH") from None
-        return {obj: [[probe, HOLDS if isinstance(individual, yes) else FAILS] for probe, yes, no in asked
-                      if isinstance(individual, yes) or isinstance(individual, no)]
-                for obj, individual in individuals.items() if obj != ANY_OBJECT}
+    return graph, node
+
+
+def _loaded(world, graph: Graph, folder: Path):
+    """``graph`` loaded into the owlready2 ``world`` (through an RDF/XML file in ``folder``), as its ontology."""
+    path = folder / "knowledge.owl"
+    graph.serialize(path, format="xml")
+    with redirect_stderr(io.StringIO()):
+        return world.get_ontology(path.resolve().as_uri()).load()
+
+
+def _reasoned(world) -> bool:
+    """Run HermiT over ``world`` (its inferences kept there): False if it finds the world inconsistent."""
+    import owlready2
+
+    try:
+        owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
+    except owlready2.OwlReadyInconsistentOntologyError:
+        return False
+    except FileNotFoundError:
+        raise OntologyError("deciding object knowledge needs Java (HermiT), and no 'java' is on the PATH") from None
+    return True
+
+
+def _conflict(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list) -> str:
+    """The statements of an inconsistent scene's knowledge that clash, in words with their subjects: a minimal
+    inconsistent subset (reasoner.conflicts, one HermiT run per test), or all subjects past the test budget."""
+    import owlready2
+
+    statements = [("is", obj, iri) for obj, iris in sorted(types.items()) for iri in iris]
+    statements += [("fact", fact) for fact in facts]
+
+    def consistent(subset: list) -> bool:
+        kept_types: dict = {}
+        for statement in subset:
+            if statement[0] == "is":
+                kept_types.setdefault(statement[1], []).append(statement[2])
+        graph, _ = _hermit_graph(layer, scene, kept_types, [s[1] for s in subset if s[0] == "fact"])
+        with tempfile.TemporaryDirectory(prefix="afford-knowledge-") as folder:
+            world = owlready2.World()
+            _loaded(world, graph, Path(folder))
+            return _reasoned(world)
+
+    try:
+        found = minimal_conflict(statements, consistent, CONFLICT_TESTS, known_inconsistent=True)
+    except OutOfTests:
+        found = None
+    if not found:  # past the budget (or the objects alone clash with the ontology): the subjects of everything
+        stated = sorted({subject for subject, *_ in facts} | {obj for obj, iris in types.items() if iris})
+        return f"it is stated about {', '.join(stated)}"
+    categories = {iri: name for name, iri in layer.categories.items()}  # a label wins over a local name
+    relations = {iri: name for name, (iri, _) in layer.relations.items()}
+    words, subjects = [], []
+    for statement in found:
+        if statement[0] == "is":
+            _, obj, iri = statement
+            name = categories[iri]
+            words.append(f"{obj} is {'an' if name[0] in 'aeiou' else 'a'} {name}")
+        else:
+            obj, negated, relation, some, target = statement[1]
+            said = f"{obj} {relations[relation]} {'some ' + categories[target] if some else target}"
+            words.append(f"not ({said})" if negated else said)
+        subjects.append(obj)
+    clash = "this cannot hold: " if len(words) == 1 else "these cannot hold together: "
+    return clash + "; ".join(words) + f" (about {', '.join(dict.fromkeys(subjects))})"
 
 
 def knowledge_graph(kb: KnowledgeBase, scene: Scene) -> Graph:

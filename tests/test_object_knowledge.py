@@ -146,15 +146,18 @@ def test_bad_knowledge_is_a_one_line_error(kb, change, message):
         analyse(kb, scene_from_dict(data), "cup")
 
 
-@pytest.mark.parametrize("objects, touching", [
+@pytest.mark.parametrize("objects, touching, clash, innocent", [
     ([{"id": "pot", "on": "table", "category": "pot"}, {"id": "cup", "on": "table", "category": "cup"},
       {"id": "lid", "on": "pot", "category": "lid", "facts": [["covers", "pot"], ["covers", "cup"]]}],
-     [["lid", "cup"]]),
-    ([{"id": "water", "on": "table", "category": ["liquid", "container"]}], []),
+     [["lid", "cup"]], ["lid covers pot", "lid covers cup"], ["is a pot", "is a cup", "is a lid"]),
+    ([{"id": "water", "on": "table", "category": ["liquid", "container"]}], [],
+     ["water is a liquid", "water is a container"], []),
     ([{"id": "cup", "on": "table", "category": ["cup", "empty container"], "facts": [["contains", "water"]]},
-      {"id": "water", "on": "cup", "category": "water"}], []),
+      {"id": "water", "on": "cup", "category": "water"}], [],
+     ["cup is an empty container", "cup contains water"], ["cup is a cup", "is a water"]),
 ], ids=["a lid covering two containers", "a liquid that is a container", "an empty cup with water in it"])
-def test_contradictory_knowledge_is_refused_in_one_line_naming_its_objects(kb, objects, touching, tmp_path):
+def test_contradictory_knowledge_is_refused_in_one_line_naming_the_clashing_statements(kb, objects, touching, clash,
+                                                                                       innocent, tmp_path):
     data = {"name": "contradiction", "objects": [{"id": "table"}, *objects], "touching": touching}
     path = tmp_path / "scene.json"
     path.write_text(json.dumps(data))
@@ -162,7 +165,9 @@ def test_contradictory_knowledge_is_refused_in_one_line_naming_its_objects(kb, o
                           capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.count("\n") == 1 and "HermiT finds it inconsistent" in done.stderr
-    assert objects[0]["id"] in done.stderr
+    assert all(statement in done.stderr for statement in clash)  # the statements that clash, and no other
+    assert not any(statement in done.stderr for statement in innocent)
+    assert f"(about {clash[0].split()[0]})" in done.stderr  # the subject of the clashing statements
 
 
 def test_a_classification_is_cached_and_not_made_again(kb, monkeypatch):
