@@ -1,6 +1,7 @@
-"""Perception on one 640 x 480 frame (synthetic, seeded): segmentation plus graph, target under 1 s.
+"""Perception on one 640 x 480 frame (synthetic, seeded): segmentation plus graph, target under 150 ms (issue 12).
 
-Prints the time of each stage (best of a few runs) and the ratio of the total to the 1 s target.
+Prints the time of each stage (best of a few runs) and the ratio of the total to the target, for the known scene
+'apart' (3 objects) and for grids of 12, 24 and 40 boxes on the table (the objects found beside the boxes there).
 With ``--robustness`` it also runs the pipeline on the noise-free render and ten draws of 2 mm depth noise
 (seeds 0 to 9) of every known scene from three camera poses, and prints how many frames give every object as one
 segment (IoU >= 0.9) with the true touching graph and supports (baseline: every frame).
@@ -15,9 +16,10 @@ import time
 import numpy as np
 
 from geometry.perception.pipeline import perceive, scene_graph
-from geometry.synthetic.raycast import Camera, known_scenes, look_at, render
+from geometry.synthetic.raycast import Box, Camera, known_scenes, look_at, render
 
-TARGET = 1.0  # seconds, from issue 4
+TARGET = 0.150  # seconds, from issue 12 (issue 4 asked for 1 s)
+GRIDS = (12, 24, 40)  # boxes on the table
 RUNS = 5
 #: Camera poses of the robustness sweep (camera-to-world): the default, and from the front right and front left.
 POSES = {"front": Camera().pose, "right": look_at((0.25, -0.65, 0.6), (0.0, 0.0, 0.02)),
@@ -26,9 +28,26 @@ SEEDS = (None, *range(10))  # None: the noise-free render
 
 
 def timing() -> None:
-    """Print the best time of each stage on the 'apart' frame and the ratio to the target."""
+    """Print the best time of each stage on the 'apart' frame and on the grids, and the ratios to the target."""
     scene = known_scenes()["apart"]
-    frame = render(scene.shapes, noise=0.002, seed=1)
+    timed_frame(f"{scene.name}: table and {len(scene.shapes)} objects", render(scene.shapes, noise=0.002, seed=1))
+    for count in GRIDS:
+        timed_frame(f"a grid of {count} boxes", render(grid(count), noise=0.002, seed=1))
+
+
+def grid(count: int) -> list[Box]:
+    """``count`` boxes of 6 to 9 cm in rows of eight, 12 cm apart, on the table (world frame, metres)."""
+    rng = np.random.default_rng(count)
+    boxes = []
+    for index in range(count):
+        row, column = divmod(index, 8)
+        size = rng.uniform(0.06, 0.09, 3)
+        boxes.append(Box(f"box{index}", (-0.42 + 0.12 * column, -0.25 + 0.12 * row, size[2] / 2), tuple(size)))
+    return boxes
+
+
+def timed_frame(what: str, frame) -> None:
+    """Perceive ``frame`` RUNS times; print each stage's best time, the total and its ratio to the target."""
     points = frame.points_camera()
     valid = int(np.isfinite(points).all(axis=1).sum())
     best: dict[str, float] = {}
@@ -39,13 +58,12 @@ def timing() -> None:
         totals.append(time.perf_counter() - start)
         for stage, seconds in result.timings.items():
             best[stage] = min(best.get(stage, np.inf), seconds)
-    print(f"frame {frame.camera.width} x {frame.camera.height} ({scene.name}: table and {len(scene.shapes)} objects), "
-          f"{valid} valid points; found {len(result.ids)} objects: {', '.join(result.ids)}")
-    for stage, seconds in best.items():
-        print(f"  {stage:12s} {seconds * 1000:8.1f} ms")
+    print(f"frame {frame.camera.width} x {frame.camera.height} ({what}), {valid} valid points; found "
+          f"{len(result.ids) - 1} objects and the table")
+    print("  " + "  ".join(f"{stage} {seconds * 1000:.1f}" for stage, seconds in best.items()) + " (ms)")
     total = min(totals)
-    print(f"  {'total':12s} {total * 1000:8.1f} ms (best of {RUNS}; median {np.median(totals) * 1000:.1f} ms)")
-    print(f"ratio to the {TARGET:.0f} s target: {total / TARGET:.2f}")
+    print(f"  total {total * 1000:.1f} ms (best of {RUNS}; median {np.median(totals) * 1000:.1f} ms); ratio to the "
+          f"{TARGET * 1000:.0f} ms target: {total / TARGET:.2f}")
 
 
 def problems(scene, frame, result) -> list[str]:

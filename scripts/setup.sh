@@ -36,3 +36,14 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$wanted" ]; then
   .venv/bin/python -m pip install -q --disable-pip-version-check -e ".[dev]"
   echo "$wanted" > "$stamp"
 fi
+
+# Compile the numba loops of the supervoxels once here (10 to 30 s), not in the first perception that needs them;
+# again only when their source changed.
+compiled=.venv/.supervoxel-loops-compiled
+loops=$(sha256sum geometry/perception/supervoxel_loops.py | cut -d' ' -f1)
+if [ ! -f "$compiled" ] || [ "$(cat "$compiled")" != "$loops" ]; then
+  echo "setup: compiling the supervoxel loops (numba)"
+  .venv/bin/python -c "import numpy as np; from geometry.perception.supervoxels import supervoxels; \
+supervoxels(np.random.default_rng(0).uniform(-0.1, 0.1, (3000, 3)) + (0.0, 0.0, 1.0))"
+  echo "$loops" > "$compiled"
+fi

@@ -40,7 +40,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from geometry.perception.table_plane import DEFAULT_DISTANCE, Plane
 from geometry.perception.supervoxels import SupervoxelParams
-from geometry.arrays import in_box, kd_tree, unit_vector
+from geometry.arrays import box_corners, in_box, kd_tree, unit_vector
 from reasoner.errors import CloudError
 
 #: Standard deviation (m) of a Kinect-like depth sensor's noise at about 1 m.
@@ -87,18 +87,20 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
             raise CloudError(f"contacts: the cloud of {name} is empty")
     heights = {name: np.asarray(clouds[name], dtype=float) @ up for name in objects}
     touching: set[tuple[str, str]] = set()
+    boxes = {name: box_corners(np.asarray(clouds[name], dtype=float)) for name in objects}
     for a, b in combinations(objects, 2):
-        if _clouds_touch(clouds[a], clouds[b], touch):
+        if _clouds_touch(clouds[a], clouds[b], touch, boxes[a], boxes[b]):
             touching.add(tuple(sorted((a, b))))
     basis = _horizontal_basis(up)
     flat = {name: np.asarray(clouds[name], dtype=float) @ basis for name in objects}
+    footprints = {name: (flat[name].min(axis=0), flat[name].max(axis=0)) for name in objects}
     elevation = None
     if plane is not None:
         elevation = {name: _along_gravity(clouds[name], plane, up) for name in objects}
     over_something: set[str] = set()
     resting_on: dict[str, str] = {}
     for name in objects:
-        below = _below(name, objects, flat, heights, elevation, touch, 3.0 * sensor_noise, raised)
+        below = _below(name, objects, flat, heights, elevation, touch, 3.0 * sensor_noise, raised, footprints)
         if below is None:
             continue
         over_something.add(name)
@@ -135,18 +137,22 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
 
 def _below(name: str, objects: list[str], flat: Mapping[str, np.ndarray], heights: Mapping[str, np.ndarray],
            elevation: Mapping[str, np.ndarray] | None, reach: float, band: float,
-           raised: float) -> tuple[str, float] | None:
+           raised: float, footprints: Mapping[str, tuple]) -> tuple[str, float] | None:
     """The object that lies below the low band of ``name`` and that object's top there, or None (see the module
-    docstring); ``flat`` holds the points across gravity, ``heights`` along up, ``elevation`` (None: no table) the
-    heights above the table plane along gravity."""
+    docstring); ``flat`` holds the points across gravity (``footprints``: their bounding boxes), ``heights`` along
+    up, ``elevation`` (None: no table) the heights above the table plane along gravity."""
     height = heights[name]
     lowest = height.min()
     spots = flat[name][height <= lowest + band]
+    spots_low, spots_high = spots.min(axis=0), spots.max(axis=0)
     tree = None
     found: list[tuple[float, str]] = []
     for other in objects:
         if other == name:
             continue
+        other_low, other_high = footprints[other]
+        if (other_low > spots_high + reach).any() or (other_high < spots_low - reach).any():
+            continue  # no point of it comes within reach of the band across gravity
         low = heights[other] <= lowest + reach
         if not low.any():
             continue
@@ -165,10 +171,11 @@ def _below(name: str, objects: list[str], flat: Mapping[str, np.ndarray], height
     return other, top
 
 
-def _clouds_touch(a: np.ndarray, b: np.ndarray, distance: float) -> bool:
-    """Whether some point of ``a`` is within ``distance`` of some point of ``b``."""
-    low = np.maximum(a.min(axis=0), b.min(axis=0)) - distance
-    high = np.minimum(a.max(axis=0), b.max(axis=0)) + distance
+def _clouds_touch(a: np.ndarray, b: np.ndarray, distance: float, box_a: tuple, box_b: tuple) -> bool:
+    """Whether some point of ``a`` is within ``distance`` of some point of ``b`` (``box_a``, ``box_b``: their
+    bounding boxes, low and high corners, computed once per object rather than once per pair)."""
+    low = np.maximum(box_a[0], box_b[0]) - distance
+    high = np.minimum(box_a[1], box_b[1]) + distance
     if (low > high).any():  # the bounding boxes, grown by the distance, do not overlap
         return False
     near_a, near_b = a[in_box(a, low, high)], b[in_box(b, low, high)]

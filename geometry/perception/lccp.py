@@ -155,10 +155,14 @@ def segment_adjacency(segment_of_sv: np.ndarray, edges: np.ndarray) -> tuple[np.
     them."""
     a, b = segment_of_sv[edges[:, 0]], segment_of_sv[edges[:, 1]]
     across = a != b
-    pairs = np.column_stack([np.r_[a[across], b[across]], np.r_[b[across], a[across]]])
-    if len(pairs) == 0:
+    first, second = np.r_[a[across], b[across]].astype(np.int64), np.r_[b[across], a[across]].astype(np.int64)
+    if len(first) == 0:
         return np.zeros((0, 2), dtype=int), np.zeros(0, dtype=int)
-    return np.unique(pairs, axis=0, return_counts=True)
+    # One number per pair, in the pairs' lexicographic order (numpy's row-wise unique sorts rows far slower).
+    low = min(first.min(), second.min())
+    span = max(first.max(), second.max()) - low + 1
+    codes, counts = np.unique((first - low) * span + (second - low), return_counts=True)
+    return np.column_stack([codes // span + low, codes % span + low]), counts
 
 
 def _renumber(segments: np.ndarray) -> np.ndarray:

@@ -30,21 +30,20 @@ Behaviour followed from PCL 1.13 (``supervoxel_clustering.hpp``, ``octree_pointc
   centroids in octree order (``adoptBoundingBoxToPoint``), taken in that octree's depth-first order;
 - seeds are kept only if more than ``0.05 * pi * (seed_resolution / 2)**2 / voxel_resolution**2`` voxels lie
   within ``seed_resolution / 2`` of them;
-- ``int(1.8 * seed_resolution / voxel_resolution) - 1`` expansion rounds; in each, every supervoxel offers itself
-  to the neighbours of its voxels, a voxel goes to an offer with a smaller distance than the one it holds
-  (distances are not recomputed when the owner's centroid moves: PCL's "shortcut"), then the centroids are
-  updated (mean position and colour, normalised sum of voxel normals) and empty supervoxels are removed;
+- ``int(1.8 * seed_resolution / voxel_resolution) - 1`` expansion rounds; in each, every supervoxel in turn (seed
+  order) offers itself to the neighbours of the voxels it holds at its turn, a voxel goes to an offer with a smaller
+  distance than the one it holds (distances are not recomputed when the owner's centroid moves: PCL's "shortcut"),
+  and voxels taken in a turn are expanded from in the next round; then empty supervoxels are removed and the
+  centroids updated (mean position and colour, normalised sum of voxel normals);
 - in the first round the centroids are not yet computed (PCL's helpers start from a zero centroid), so every
-  neighbour of a seed has the same distance for every seed and goes to the first seed, in octree order, that
-  reaches it. That round is replayed exactly.
+  neighbour of a seed has the same distance for every seed and goes to the first seed, in seed order, that
+  reaches it; a seed's own distance is PCL's float maximum, so a seed next to an earlier seed's voxels is taken.
 
-Deviations (measured against PCL 1.13 by ``benchmarks/compare_pcl.py``: adjusted Rand index 0.9994 to 1.0 of
-the final LCCP labels): the later rounds are vectorised. PCL lets the supervoxels expand in turn; here each round
-is evaluated at once from the ownership at its start, with the turn order replayed to second order (a voxel that
-an earlier supervoxel takes before its holder's turn no longer serves the holder, who may bid for it again), which
-on the clouds tried gives the same supervoxels as a plain sequential replay. Distances are compared in float64
-from float32 data (PCL computes in float32), so exact ties may break differently. ``use_single_camera_transform``
-and supervoxel refinement, both off in PCL's LCCP example, are not implemented; neither are user-supplied normals.
+The expansion is replayed in PCL's order exactly, in compiled loops (geometry/perception/supervoxel_loops.py);
+distances are computed in float32 as PCL's are, the centroids' sums in float64 (PCL sums in float32 in the order of
+its leaf pointers), so exact ties may break differently. Measured against PCL 1.13 by ``benchmarks/compare_pcl.py``
+(adjusted Rand index of the final LCCP labels; docs/perception.md). ``use_single_camera_transform`` and
+supervoxel refinement, both off in PCL's LCCP example, are not implemented; neither are user-supplied normals.
 """
 
 from __future__ import annotations
@@ -55,12 +54,15 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
-from geometry.directions.voxels import cell_numbers
+from geometry.arrays import box_corners, cell_numbers
+from geometry.perception import supervoxel_loops
 from reasoner.errors import CloudError
 
 #: Voxels along the side of the adjacency octree's cube at most: its voxel numbers (the side cubed) must fit in 64
 #: bits, and its Morton codes hold 21 bits per axis. 2 ** 20 voxels of 7.5 mm are 7.9 km.
 MAX_OCTREE_SIDE = 2**20
+#: Cells of the adjacency grid up to which a dense table of them is used (4 bytes each).
+DENSE_CELLS = 20_000_000
 
 
 @dataclass(frozen=True)
@@ -148,26 +150,36 @@ def supervoxels(points: np.ndarray, colors: np.ndarray | None = None,
 
 
 def _voxelise(points, colors, finite, resolution):
-    """Bin the finite points into voxels; return voxel of each point, voxel means, colours, and adjacency (CSR)."""
+    """Bin the finite points into voxels; return voxel of each point, voxel means, colours, adjacency (CSR) and the
+    voxels in PCL's leaf order."""
+    low, high = box_corners(points[finite])
+    corner = _adjacency_octree_corner(low, high, resolution)
+    dims = np.floor((high - corner) / resolution).astype(np.int64) + 3  # keys from 1 (a margin for the offsets)
+    if dims.prod() <= DENSE_CELLS:  # a dense table of the cells: no sort of the points
+        table = np.full(int(dims.prod()), -1, dtype=np.int32)
+        voxel_of_point, unique, centroids, voxel_colors, indptr, indices = supervoxel_loops.bin_points(
+            points, colors, finite, corner, resolution, dims, table)
+        adjacency = sparse.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(len(unique), len(unique)))
+    else:
+        voxel_of_point, unique, centroids, voxel_colors, adjacency = _voxelise_sparse(points, colors, finite, corner,
+                                                                                     resolution, dims)
+    voxel_keys = np.column_stack([unique // (dims[1] * dims[2]), unique // dims[2] % dims[1], unique % dims[2]])
+    morton_order = np.argsort(_morton(voxel_keys - 1), kind="stable")  # PCL's leaf (and centroid) order
+    return voxel_of_point, centroids, voxel_colors, adjacency, morton_order
+
+
+def _voxelise_sparse(points, colors, finite, corner, resolution, dims):
+    """What supervoxel_loops.bin_points gives, for a cloud whose cells are too many for a table: by sorting."""
     valid = np.flatnonzero(finite)
-    corner = _adjacency_octree_corner(points[valid], resolution)
-    keys = np.floor((points[valid] - corner) / resolution).astype(np.int64) + 1  # +1: a margin for the offsets
-    dims = keys.max(axis=0) + 2
-    codes = cell_numbers(keys, dims)
-    unique, inverse = np.unique(codes, return_inverse=True)
+    keys = np.floor((points[valid] - corner) / resolution).astype(np.int64) + 1
+    unique, inverse = np.unique(cell_numbers(keys, dims), return_inverse=True)
     count = len(unique)
     # The 26-neighbourhood plus the voxel itself, as OctreePointCloudAdjacency::computeNeighbors finds it.
     offsets = np.array([(dx * dims[1] + dy) * dims[2] + dz
                         for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)])
     targets = unique[:, None] + offsets[None, :]
-    if dims.prod() <= 20_000_000:  # a dense lookup table is faster than a search, when it fits in memory
-        table = np.full(int(dims.prod()), -1, dtype=np.int32)
-        table[unique] = np.arange(count, dtype=np.int32)
-        position = table[targets]
-        found = position >= 0
-    else:
-        position = np.searchsorted(unique, targets).clip(max=count - 1)
-        found = unique[position] == targets
+    position = np.searchsorted(unique, targets).clip(max=count - 1)
+    found = unique[position] == targets
     # Row-major order of ``found`` lists each voxel's neighbours in increasing index: the CSR arrays directly.
     indptr = np.concatenate([[0], np.cumsum(found.sum(axis=1))])
     adjacency = sparse.csr_matrix((np.ones(int(indptr[-1])), position[found], indptr), shape=(count, count))
@@ -176,9 +188,7 @@ def _voxelise(points, colors, finite, resolution):
     color_sums = np.stack([np.bincount(inverse, colors[valid, axis], minlength=count) for axis in range(3)], axis=1)
     voxel_of_point = np.full(len(points), -1)
     voxel_of_point[valid] = inverse
-    voxel_keys = np.column_stack([unique // (dims[1] * dims[2]), unique // dims[2] % dims[1], unique % dims[2]])
-    morton_order = np.argsort(_morton(voxel_keys - 1), kind="stable")  # PCL's leaf (and centroid) order
-    return voxel_of_point, sums / weights[:, None], color_sums / weights[:, None], adjacency, morton_order
+    return voxel_of_point, unique, sums / weights[:, None], color_sums / weights[:, None], adjacency
 
 
 def _voxel_normals(centroids, adjacency):
@@ -193,8 +203,7 @@ def _voxel_normals(centroids, adjacency):
     total = sums[:, 0]
     mean = sums[:, 1:4] / total[:, None]
     covariance = (sums[:, 4:] / total[:, None]).reshape(-1, 3, 3) - mean[:, :, None] * mean[:, None, :]
-    values, vectors = np.linalg.eigh(covariance)
-    normals = vectors[:, :, 0]
+    normals, values = supervoxel_loops.smallest_eigenvectors(np.ascontiguousarray(covariance))
     # A neighbourhood on one line (or one point) has no plane: PCL's eigen33 then divides zero by zero and the
     # normal is NaN (checked against PCL 1.13), so no supervoxel ever claims the voxel (NaN distances compare
     # false) and LCCP never joins it. Real surfaces give ratios above 1e-3, lines below 1e-12.
@@ -204,11 +213,10 @@ def _voxel_normals(centroids, adjacency):
     return np.ascontiguousarray(normals)
 
 
-def _adjacency_octree_corner(points, resolution):
-    """The lower corner of PCL's adjacency octree: the points' bounding box centred in a cube of 2**depth voxels;
-    CloudError if the cube would be wider than ``MAX_OCTREE_SIDE`` voxels."""
+def _adjacency_octree_corner(low, high, resolution):
+    """The lower corner of PCL's adjacency octree: the points' bounding box (``low``, ``high``) centred in a cube of
+    2**depth voxels; CloudError if the cube would be wider than ``MAX_OCTREE_SIDE`` voxels."""
     epsilon = np.finfo(np.float32).eps
-    low, high = points.min(axis=0), points.max(axis=0)
     # Not geometry.directions.voxels.check_grid: its bound (2 ** 62 voxels along one axis) lets through clouds whose cube
     # numbers overflow (a point 1e12 m away).
     if not ((high - low) / resolution).max() <= MAX_OCTREE_SIDE:
@@ -220,31 +228,13 @@ def _adjacency_octree_corner(points, resolution):
     return np.where(oversize > epsilon, low - oversize, low)
 
 
-def _seed_octree_corner(points, resolution):
-    """The lower corner of the search octree PCL grows while adding ``points`` in turn (adoptBoundingBoxToPoint)."""
-    epsilon = np.finfo(np.float32).eps
-    low = points[0] - resolution  # first point: a box of one cell centred on it, then centred in a 2-cell cube
-    side = 2 * resolution
-    high = low + side
-    start = 0
-    while True:
-        outside = ((points[start:] < low) | (points[start:] >= high)).any(axis=1)
-        if not outside.any():
-            return low
-        start += int(np.argmax(outside))
-        point = points[start]
-        while ((point < low) | (point >= high)).any():  # double the cube towards the point until it fits
-            grow_up = point >= high
-            low = np.where(grow_up, low, low - side)
-            side *= 2
-            high = low + side - epsilon
-
-
 def _seeds(centroids, morton_order, params):
     """Seed voxels in PCL's octree order: the voxel nearest each occupied seed cell's centre, filtered by density."""
-    corner = _seed_octree_corner(centroids[morton_order], params.seed_resolution)
-    cells = np.unique(np.floor((centroids - corner) / params.seed_resolution).astype(np.int64), axis=0)
-    cells = cells[np.argsort(_morton(cells), kind="stable")]
+    corner = supervoxel_loops.seed_octree_corner(centroids[morton_order], params.seed_resolution,
+                                                 float(np.finfo(np.float32).eps))
+    keys = np.floor((centroids - corner) / params.seed_resolution).astype(np.int64)
+    _, first = np.unique(_morton(keys), return_index=True)  # the occupied cells, in depth-first order
+    cells = keys[first]
     tree = cKDTree(centroids)
     _, nearest = tree.query(corner + (cells + 0.5) * params.seed_resolution)
     radius = 0.5 * params.seed_resolution
@@ -264,29 +254,6 @@ def _morton(cells):
     return code
 
 
-def _distance(params, centroid, normal, color, points, normals, colors):
-    """PCL's voxelDataDistance between supervoxel centroids and voxels (row-wise)."""
-    total = params.normal_importance * (1.0 - np.abs(np.einsum("ij,ij->i", normal, normals)))
-    if params.spatial_importance:
-        offset = centroid - points
-        total += params.spatial_importance / params.seed_resolution * np.sqrt(np.einsum("ij,ij->i", offset, offset))
-    if params.color_importance:
-        offset = color - colors
-        total += params.color_importance / 255.0 * np.sqrt(np.einsum("ij,ij->i", offset, offset))
-    return total
-
-
-def _pack(normals, centroids, colors):
-    """Normals, positions and colours side by side, so that one gather fetches all three."""
-    return np.ascontiguousarray(np.hstack([normals, centroids, colors]), dtype=np.float32)  # PCL's precision
-
-
-def _pair_distance(params, helpers, voxels, helper, voxel):
-    """PCL's voxelDataDistance between packed supervoxel rows ``helpers[helper]`` and voxel rows ``voxels[voxel]``."""
-    a, b = helpers[helper], voxels[voxel]
-    return _distance(params, a[:, 3:6], a[:, :3], a[:, 6:], b[:, 3:6], b[:, :3], b[:, 6:])
-
-
 def _centroids(owner, count, centroids, colors, normals):
     """Mean position and colour and normalised normal sum of each supervoxel's voxels (PCL's updateCentroid)."""
     owned = owner >= 0
@@ -302,108 +269,13 @@ def _centroids(owner, count, centroids, colors, normals):
 
 def _expand(centroids, normals, colors, adjacency, seeds, params):
     """Grow the supervoxels from ``seeds``; return the owner (seed index) of each voxel, -1 if unreached."""
-    count = len(centroids)
-    owner = np.full(count, -1, dtype=np.int32)
-    distance = np.full(count, np.inf)
-    owner[seeds] = np.arange(len(seeds))
     rounds = int(1.8 * params.seed_resolution / params.voxel_resolution) - 1
-    if rounds < 1:
-        return owner
-    _first_round(owner, distance, centroids, normals, colors, adjacency, seeds, params)
-    sources, targets = adjacency.nonzero()
-    off_diagonal = sources != targets
-    edges = sources[off_diagonal].astype(np.int32), targets[off_diagonal].astype(np.int32)
-    packed = _pack(normals, centroids, colors)
-    for _ in range(rounds - 1):
-        if not _later_round(owner, distance, centroids, normals, colors, adjacency, edges, packed, len(seeds), params):
-            break
-    return owner
-
-
-def _first_round(owner, distance, centroids, normals, colors, adjacency, seeds, params) -> None:
-    """Round 1 of the expansion, exactly as PCL, on ``owner`` and ``distance`` in place: the helpers' centroids are
-    still zero, so a voxel's distance is the same for every helper and it goes to the first helper (in seed order)
-    that reaches it. A seed's own distance is infinite, so a helper whose seed neighbours an earlier live helper's
-    seed loses it before its turn and stays empty."""
-    count = len(centroids)
-    first = _distance(params, np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), centroids, normals, colors)
-    seed_graph = adjacency[seeds][:, seeds].tocsr()
-    alive = np.ones(len(seeds), dtype=bool)
-    for helper in range(len(seeds)):  # only helpers with adjacent seeds interact; few, so a plain loop
-        earlier = seed_graph.indices[seed_graph.indptr[helper]:seed_graph.indptr[helper + 1]]
-        earlier = earlier[earlier < helper]
-        if len(earlier) and alive[earlier].any():
-            alive[helper] = False
-    live = np.flatnonzero(alive)
-    reach = adjacency[:, seeds[live]].tocoo()
-    claimed = np.full(count, len(seeds))
-    np.minimum.at(claimed, reach.row, live[reach.col])
-    reached = claimed < len(seeds)
-    owner[reached] = claimed[reached]
-    distance[reached] = first[reached]
-    distance[seeds[live]] = np.inf
-
-
-def _later_round(owner, distance, centroids, normals, colors, adjacency, edges, packed, helpers_count,
-                 params) -> bool:
-    """One later round of the expansion on ``owner`` and ``distance`` in place (``edges``: the adjacency's
-    off-diagonal pairs, ``packed``: the voxels' data as _pack gives it); False when no voxel borders another
-    helper's or an unowned one (nothing left to offer)."""
-    count = len(centroids)
-    sources, targets = edges
-    sv_centroid, sv_color, sv_normal = _centroids(owner, helpers_count, centroids, colors, normals)
-    # Offers go from each voxel to its neighbours held by another helper or by none.
-    source_owner, target_owner = owner[sources], owner[targets]
-    cross = (source_owner >= 0) & (source_owner != target_owner)
-    if not cross.any():
-        return False
-    picked = np.flatnonzero(cross)
-    source, voxel = sources[picked], targets[picked]
-    helper, holder = source_owner[picked], target_owner[picked]
-    helpers = _pack(sv_normal, sv_centroid, sv_color)
-    cost = _pair_distance(params, helpers, packed, helper, voxel)
-    beats = cost < distance[voxel]
-    # PCL lets the helpers expand in turn. A voxel taken by an earlier helper before its holder's turn is no
-    # longer the holder's to expand from; two passes of this rule follow the turn order to second order
-    # (on the clouds tried, the result equals a plain sequential replay).
-    valid = np.ones(len(voxel), dtype=bool)
-    for _ in range(2):
-        early = valid & beats & (holder >= 0) & (helper < holder)
-        taken_early = np.zeros(count, dtype=bool)
-        taken_early[voxel[early]] = True
-        valid = ~taken_early[source]
-    offer = valid & beats
-    voxel, helper, cost = voxel[offer], helper[offer], cost[offer]
-    back = _offers_again(owner, distance, adjacency, taken_early, helpers, packed, params)
-    voxel, helper, cost = (np.concatenate([mine, theirs]) for mine, theirs in zip((voxel, helper, cost), back))
-    # The best offer per voxel, ties to the earlier helper (PCL's strict "<" keeps the first).
-    best = np.full(count, np.inf)
-    np.minimum.at(best, voxel, cost)
-    first = cost == best[voxel]
-    winner = np.full(count, helpers_count)
-    np.minimum.at(winner, voxel[first], helper[first])
-    won = np.flatnonzero(winner < helpers_count)
-    owner[won] = winner[won]
-    distance[won] = best[won]
-    return True
-
-
-def _offers_again(owner, distance, adjacency, taken_early, helpers, packed, params):
-    """The offers (voxels, helpers, costs) that the holders of voxels taken before their turn make again, for their
-    voxels still their own that border them."""
-    lost = np.flatnonzero(taken_early)
-    if not len(lost):
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=owner.dtype), np.zeros(0)
-    indptr, indices = adjacency.indptr, adjacency.indices
-    lengths = indptr[lost + 1] - indptr[lost]
-    rows = np.repeat(lost, lengths)
-    columns = indices[np.repeat(indptr[lost] - np.cumsum(lengths) + lengths, lengths) + np.arange(lengths.sum())]
-    again = (owner[columns] == owner[rows]) & ~taken_early[columns] & (columns != rows)
-    rows = np.unique(rows[again])
-    back = owner[rows]
-    back_cost = _pair_distance(params, helpers, packed, back, rows)
-    keep = back_cost < distance[rows]
-    return rows[keep], back[keep], back_cost[keep]
+    single = np.float32
+    return supervoxel_loops.expand(
+        adjacency.indptr.astype(np.int64), adjacency.indices.astype(np.int32),
+        *(np.ascontiguousarray(data, dtype=np.float32) for data in (centroids, normals, colors)),  # PCL's floats
+        np.asarray(seeds, dtype=np.int32), max(rounds, 0), single(params.seed_resolution),
+        single(params.color_importance), single(params.spatial_importance), single(params.normal_importance))
 
 
 def _supervoxel_adjacency(owner, adjacency):

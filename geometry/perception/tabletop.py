@@ -202,36 +202,58 @@ def _merge_feet(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, 
     that flat top (the median height of its facing-up voxels): then it is that neighbour's top surface around the
     foot of an object standing on it (a box on a box), and a foot."""
     component = component.copy()
-    for _ in range(int(component.max()) + 1):
-        top, bottom = _group_quantiles(component[voxel_sv], voxel_height, int(component.max()) + 1,
-                                       [quantile, 1.0 - quantile])
+    count = int(component.max()) + 1
+    voxel_label = component[voxel_sv]
+    top, bottom = _group_quantiles(voxel_label, voxel_height, count, [quantile, 1.0 - quantile])
+    if facing_up is not None:
+        sizes = np.bincount(voxel_label, minlength=count)
+        up = np.bincount(voxel_label, weights=facing_up, minlength=count)
+        supervoxels = np.bincount(component, minlength=count)[:count]
+        (level,) = _group_quantiles(voxel_label[facing_up], voxel_height[facing_up], count, [0.5])
+    # One merge at a time, lowest first, as the rule says; after each only the grown component's figures are
+    # computed again (a merge changes no other), which keeps this linear in the components.
+    for _ in range(count):
         thin = top - bottom <= foot_height
         if facing_up is not None:
-            sizes = np.bincount(component[voxel_sv], minlength=len(thin))
-            up = np.bincount(component[voxel_sv], weights=facing_up, minlength=len(thin))
-            supervoxels = np.bincount(component, minlength=len(thin))[:len(thin)]
             flat = (up >= flat_top_fraction * np.maximum(sizes, 1)) & (up > 0) & (supervoxels >= flat_top_size)
         pairs, shared = segment_adjacency(component, edges)
         if facing_up is not None and flat.any():
-            (level,) = _group_quantiles(component[voxel_sv][facing_up], voxel_height[facing_up], len(thin), [0.5])
             objects = pairs[(pairs[:, 1] > 0) & flat[pairs[:, 0]]]
             level_with = objects[np.abs(top[objects[:, 1]] - level[objects[:, 0]]) <= level_distance, 0]
             flat[level_with] = False
             thin &= ~flat
         labels = np.flatnonzero(thin)
         labels = labels[labels > 0]
-        merged = False
+        merged = None
         for label in labels[np.argsort(top[labels])]:  # lowest first
             mine = (pairs[:, 0] == label) & (pairs[:, 1] > 0)
             mine[mine] = top[pairs[mine, 1]] > top[label]
-            if not mine.any():
-                continue
-            component[component == label] = pairs[mine, 1][np.argmax(shared[mine])]
-            merged = True
-            break  # heights and adjacencies changed: recompute
-        if not merged:
+            if mine.any():
+                merged = label, pairs[mine, 1][np.argmax(shared[mine])]
+                break
+        if merged is None:
             break
+        label, into = merged
+        component[component == label] = into
+        voxel_label[voxel_label == label] = into
+        heights = voxel_height[voxel_label == into]
+        top[into], bottom[into] = (_quantile_of(heights, q) for q in (quantile, 1.0 - quantile))
+        top[label] = bottom[label] = np.nan
+        if facing_up is not None:
+            for figures in (sizes, up, supervoxels):
+                figures[into] += figures[label]
+                figures[label] = 0
+            level[into] = _quantile_of(voxel_height[(voxel_label == into) & facing_up], 0.5)
+            level[label] = np.nan
     return component
+
+
+def _quantile_of(values: np.ndarray, q: float) -> float:
+    """The ``q`` quantile of ``values`` as :func:`_group_quantiles` takes it (the value at floor(q (n - 1)) in
+    order), NaN for none."""
+    if len(values) == 0:
+        return np.nan
+    return float(np.partition(values, int(np.floor(q * (len(values) - 1))))[int(np.floor(q * (len(values) - 1)))])
 
 
 def _join_flat_tops(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, voxel_height: np.ndarray,

@@ -78,3 +78,91 @@ def test_a_cloud_within_the_octree_is_clustered():
     plane = sv.point_labels[:-1]
     assert (plane >= 0).all() and sv.point_labels[-1] not in plane  # the far point is a supervoxel of its own
     assert 0.5 * (0.3 / 0.03) ** 2 <= len(np.unique(plane)) <= 2 * (0.3 / 0.03) ** 2
+
+
+def _pcl_expand(indptr, indices, xyz, normals, rgb, seeds, rounds, params):
+    """PCL 1.13's expandSupervoxels transcribed as it is written (SupervoxelHelper::expand with its set of leaves,
+    removeLeaf and the new_owned buffer; updateCentroid; empty helpers erased), in plain Python: the reference."""
+    f = np.float32
+    owner = {}
+    distance = np.full(len(xyz), np.finfo(np.float32).max, dtype=np.float32)
+    leaves = [set() for _ in seeds]
+    for helper, seed in enumerate(seeds):
+        leaves[helper].add(int(seed))
+        owner[int(seed)] = helper
+    centroid = [np.zeros(9, dtype=np.float32) for _ in seeds]
+    helpers = list(range(len(seeds)))
+    for _ in range(rounds):
+        for helper in helpers:
+            new_owned = []
+            c = centroid[helper]
+            for leaf in sorted(leaves[helper]):
+                for voxel in indices[indptr[leaf]:indptr[leaf + 1]]:
+                    voxel = int(voxel)
+                    if owner.get(voxel) == helper:
+                        continue
+                    spatial = f(np.sqrt(np.sum((c[:3] - xyz[voxel]) ** 2))) / f(params.seed_resolution)
+                    color = f(np.sqrt(np.sum((c[3:6] - rgb[voxel]) ** 2))) / f(255.0)
+                    cosine = f(1.0) - abs(f(np.dot(c[6:], normals[voxel])))
+                    dist = (cosine * f(params.normal_importance) + color * f(params.color_importance)
+                            + spatial * f(params.spatial_importance))
+                    if dist < distance[voxel]:
+                        distance[voxel] = dist
+                        if voxel in owner:
+                            leaves[owner[voxel]].discard(voxel)
+                        owner[voxel] = helper
+                        new_owned.append(voxel)
+            leaves[helper].update(new_owned)
+        helpers = [helper for helper in helpers if leaves[helper]]
+        for helper in helpers:
+            members = sorted(leaves[helper])
+            mean = np.mean(np.asarray(xyz, dtype=float)[members], axis=0)
+            colour = np.mean(np.asarray(rgb, dtype=float)[members], axis=0)
+            normal = np.sum(np.asarray(normals, dtype=float)[members], axis=0)
+            length = np.linalg.norm(normal)
+            centroid[helper] = np.concatenate([mean, colour, normal / length if length > 0 else normal]).astype(
+                np.float32)
+    found = np.full(len(xyz), -1)
+    for voxel, helper in owner.items():
+        found[voxel] = helper
+    return found
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_expansion_is_pcls_own_order_exactly(seed):
+    """The compiled expansion against PCL's code transcribed as written, on rough random surfaces: a supervoxel
+    expands only from the voxels it still holds at its turn (not from one an earlier supervoxel took and it takes
+    back in the same turn), so the two agree voxel for voxel."""
+    from geometry.perception import supervoxel_loops
+    from geometry.perception.supervoxels import _expand, _seeds, _voxel_normals, _voxelise
+
+    rng = np.random.default_rng(seed)
+    u, v = rng.uniform(-0.12, 0.12, (2, 6000))
+    points = np.column_stack([u, v, 1.0 + 0.04 * np.sin(9 * u) * np.cos(7 * v) + rng.normal(0, 0.002, len(u))])
+    params = SupervoxelParams(seed_resolution=0.02)
+    finite = np.ones(len(points), dtype=bool)
+    _, centroids, colors, adjacency, morton_order = _voxelise(points, np.zeros_like(points), finite,
+                                                              params.voxel_resolution)
+    normals = _voxel_normals(centroids, adjacency)
+    seeds = _seeds(centroids, morton_order, params)
+    rounds = int(1.8 * params.seed_resolution / params.voxel_resolution) - 1
+    data = [np.asarray(a, dtype=np.float32) for a in (centroids, normals, colors)]
+    expected = _pcl_expand(adjacency.indptr, adjacency.indices, *data, seeds, rounds, params)
+    assert len(seeds) > 20 and (expected >= 0).mean() > 0.9
+    assert np.array_equal(_expand(centroids, normals, colors, adjacency, seeds, params), expected)
+    assert supervoxel_loops.FLOAT_MAX == np.finfo(np.float32).max
+
+
+def test_the_closed_form_normals_are_the_smallest_eigenvectors():
+    """PCL's eigen33 in closed form against LAPACK (numpy's eigh) on random covariances, and NaN for a line."""
+    from geometry.perception.supervoxel_loops import smallest_eigenvectors
+
+    rng = np.random.default_rng(3)
+    spread = rng.normal(size=(500, 3, 3)) * np.array([1.0, 0.5, 0.01])  # flat neighbourhoods, as surfaces give
+    covariances = np.einsum("nij,nkj->nik", spread, spread)
+    vectors, values = smallest_eigenvectors(covariances)
+    expected_values, expected_vectors = np.linalg.eigh(covariances)
+    assert np.allclose(values, expected_values, rtol=1e-6, atol=1e-12)
+    assert np.allclose(np.abs(np.einsum("ni,ni->n", vectors, expected_vectors[:, :, 0])), 1.0, atol=1e-9)
+    line = np.outer([1.0, 2.0, 0.5], [1.0, 2.0, 0.5])[None]
+    assert np.isnan(smallest_eigenvectors(line)[0]).all()
