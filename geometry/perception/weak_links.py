@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import eigh
 
 from reasoner.errors import CloudError
 
@@ -83,7 +84,8 @@ def _bisect(members: np.ndarray, edges: np.ndarray, convex: np.ndarray, params: 
         return None
     scale = 1.0 / np.sqrt(degree)
     laplacian = np.eye(count) - scale[:, None] * adjacency * scale[None, :]
-    _, vectors = np.linalg.eigh(laplacian)
+    # Only the two smallest eigenpairs (LAPACK's dsyevr): the Fiedler vector is the second.
+    _, vectors = eigh(laplacian, subset_by_index=[0, 1])
     order = np.argsort(vectors[:, 1] * scale, kind="stable")
     rank = np.empty(count, dtype=int)
     rank[order] = np.arange(count)
