@@ -3,7 +3,7 @@
 Needs Debian's libpcl-dev, cmake and a C++ compiler. For each synthetic frame (the known scenes: the noise-free
 render and two noise draws each) and each of PCL's LCCP switch settings, prints the adjusted Rand index of our
 point labels against PCL's, and the time ratio (ours / PCL, best of a few runs each, segmentation only: supervoxels + LCCP).
-Targets from issue 4: ARI >= 0.95 at no more than 3 times PCL's time.
+Targets: ARI >= 0.95 (issue 4), and faster than PCL (issue 12: a time ratio below 1; issue 4 allowed 3).
 Run: .venv/bin/python benchmarks/compare_pcl.py
 """
 
@@ -89,7 +89,7 @@ def main() -> None:
                     print(f"{cloud.stem:18s} {setting:22s} {len(points):7d} {ari:7.4f} {pcl_time * 1000:7.1f} "
                           f"{our_time * 1000:8.1f} {our_time / pcl_time:6.2f}")
     print(f"ARI: min {min(aris):.4f}, median {np.median(aris):.4f} (target >= 0.95)")
-    print(f"time ratio ours / PCL: median {np.median(ratios):.2f}, max {max(ratios):.2f} (target <= 3)")
+    print(f"time ratio ours / PCL: median {np.median(ratios):.2f}, max {max(ratios):.2f} (target < 1: faster than PCL)")
 
 
 if __name__ == "__main__":
