@@ -145,14 +145,15 @@ def full_triples(kb: KnowledgeBase, scene: Scene, main: str | None = None,
 
 
 def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_bindings: bool,
-                  terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
-    """The scene's triples (its object knowledge included: reasoner.object_knowledge.knowledge_graph) and its
-    affordances', without the ontology's, made of ``terms`` (the arguments checked and the scene analysed first)."""
+                  terms: Terms = RDFLIB_TERMS, blank_prefix: str = "") -> Iterator[tuple]:
+    """The scene's triples (its object knowledge included: reasoner.object_knowledge.knowledge_graph, its blank
+    nodes named from ``blank_prefix``) and its affordances', without the ontology's, made of ``terms`` (the
+    arguments checked and the scene analysed first)."""
     check_arguments(kb, scene)
     analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
     scene_graph = scene_to_graph(scene)
     if has_knowledge(scene):
-        scene_graph = chain(scene_graph, knowledge_graph(kb, scene))
+        scene_graph = chain(scene_graph, knowledge_graph(kb, scene, blank_prefix))
     scene_part = (tuple(terms.convert(term) for term in triple) for triple in scene_graph)
     return chain(scene_part, affordance_triples(kb, scene, analyses, all_bindings, terms))
 

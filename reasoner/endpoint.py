@@ -65,7 +65,7 @@ class Endpoint:
         graph, stamp = observation_iri(scene.name, observed)
         if self._has_graph(graph):
             raise already_stored(self.location, scene.name, stamp, graph)
-        triples = observation_triples(kb, scene, graph, stamp, all_bindings)
+        triples = [ox.Triple(*triple) for triple in observation_triples(kb, scene, graph, stamp, all_bindings)]
         if not self._has_graph(ONTOLOGY_GRAPH.value):
             self._put(ONTOLOGY_GRAPH.value, kb.oxigraph_triples)
         self._put(graph, triples)

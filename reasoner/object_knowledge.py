@@ -429,11 +429,12 @@ def _conflict(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list) -> 
     return clash + "; ".join(words) + f" (about {', '.join(dict.fromkeys(subjects))})"
 
 
-def knowledge_graph(kb: KnowledgeBase, scene: Scene) -> Graph:
+def knowledge_graph(kb: KnowledgeBase, scene: Scene, blank_prefix: str = "") -> Graph:
     """The object knowledge ``scene`` states, as RDF about its objects' IRIs (reasoner.scene.scene_namespace): each
     category an ``rdf:type`` of the ontology's class, each fact in the OWL form that
     reasoner.scene.knowledge_from_graph reads back (docs/knowledge.md, "Turtle"); blank nodes named in order, so that
-    the same scene gives the same document. SceneError for a name the ontology lacks, as :func:`scene_knowledge`."""
+    the same scene gives the same document (``blank_prefix`` before each name: the store keeps one per graph).
+    SceneError for a name the ontology lacks, as :func:`scene_knowledge`."""
     layer = knowledge_layer(kb)
     types, facts, _ = _resolved(layer, scene, False)
     ns = scene_namespace(scene.name)
@@ -441,7 +442,7 @@ def knowledge_graph(kb: KnowledgeBase, scene: Scene) -> Graph:
     for obj in scene.ids:
         for iri in types.get(obj, ()):
             graph.add((ns[obj], RDF.type, URIRef(iri)))
-    blanks = (BNode(f"knowledge{number}") for number in count())
+    blanks = (BNode(f"{blank_prefix}knowledge{number}") for number in count())
     for subject, negated, relation, some, target in facts:
         _assert_fact(graph, blanks, ns[subject], negated, URIRef(relation), some,
                      URIRef(target) if some else ns[target])

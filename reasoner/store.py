@@ -149,19 +149,18 @@ def time_stamp(when: datetime) -> str:
 
 
 def observation_triples(kb: KnowledgeBase, scene: Scene, graph: str, stamp: str,
-                        all_bindings: bool = False) -> list[ox.Triple]:
+                        all_bindings: bool = False) -> list[tuple]:
     """What the named graph ``graph`` of a scene holds: the scene, its affordances (analysed before anything is
-    written) and the aff:Observation ``graph`` itself (aff:observedScene, aff:observedAt), as pyoxigraph triples."""
+    written) and the aff:Observation ``graph`` itself (aff:observedScene, aff:observedAt), as tuples of pyoxigraph
+    terms."""
     node = URIRef(graph)
     meta = ((node, RDF.type, AFF.Observation), (node, AFF.observedScene, scene_node(scene.name)),
             (node, AFF.observedAt, Literal(stamp, datatype=XSD.dateTime)))
     meta_triples = ((to_oxigraph(s), to_oxigraph(p), to_oxigraph(o)) for s, p, o in meta)
-    # a blank node (of the object knowledge) named after its graph: the same name in two graphs of a store would be
-    # one node in the union of them
+    # the blank nodes (of the object knowledge) named after their graph: the same name in two graphs of a store
+    # would be one node in the union of them
     prefix = hashlib.sha256(graph.encode("utf-8")).hexdigest()[:16]
-    own = lambda term: ox.BlankNode(prefix + term.value) if isinstance(term, ox.BlankNode) else term  # noqa: E731
-    return [ox.Triple(own(s), p, own(o)) for s, p, o in chain(scene_triples(kb, scene, None, all_bindings,
-                                                                              OXIGRAPH_TERMS), meta_triples)]
+    return list(chain(scene_triples(kb, scene, None, all_bindings, OXIGRAPH_TERMS, prefix), meta_triples))
 
 
 def already_stored(location: str, scene_name: str, stamp: str, graph: str) -> StoreError:
