@@ -21,7 +21,7 @@ from .analysis import Analysis, analyse, analyse_all, check_arguments
 from .engine import OXIGRAPH_TERMS, RDFLIB_TERMS, Terms, new_graph
 from .knowledge import KnowledgeBase
 from .results import ActionVerdict, summary_verdict
-from .scene import Scene, scene_namespace, scene_node, scene_to_graph
+from .scene import Scene, scene_namespace, scene_node, scene_statements
 from .vocabulary import AFF, FIXED_KINDS, PERMITTED
 
 #: The roles every binding of an affordance gives the same object (the fixed roles): no binding asserts them.
@@ -149,8 +149,7 @@ def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_binding
     and the scene analysed first)."""
     check_arguments(kb, scene)
     analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
-    scene_part = (tuple(terms.convert(term) for term in triple) for triple in scene_to_graph(scene))
-    return chain(scene_part, affordance_triples(kb, scene, analyses, all_bindings, terms))
+    return chain(scene_statements(scene, terms), affordance_triples(kb, scene, analyses, all_bindings, terms))
 
 
 def graph_namespaces(scene: Scene) -> tuple[tuple[str, Namespace], ...]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from .engine import new_graph
 from .errors import OntologyError, SceneError, SelectionError
 from .facts import SceneFacts, read_facts
 from .inputs import check_type, shown
@@ -13,14 +12,15 @@ from .knowledge import KnowledgeBase
 from .object_knowledge import has_knowledge, scene_knowledge
 from .results import ActionVerdict, Analysis, BoundPrimitive  # noqa: F401  (the results' public home is here too)
 from .rules import evaluate
-from .scene import Scene, check_scene, scene_to_graph
+from .query_plans import PLAN_TERMS
+from .scene import Scene, check_scene, scene_statements
 
 
 @lru_cache(maxsize=32)
 def scene_facts(scene: Scene) -> SceneFacts:
-    """The facts of a scene, read by the scene queries from its RDF graph (cached per scene). The graph is put in
-    Oxigraph, which runs the scene queries 4 to 7 times faster than rdflib (benchmarks/bench_sparql.py)."""
-    return read_facts(new_graph(scene_to_graph(scene), "oxigraph"), scene.name)
+    """The facts of a scene, read by the scene queries, compiled into plans, from its triples (cached per scene;
+    docs/reasoning.md, "Speed")."""
+    return read_facts(scene_statements(scene, PLAN_TERMS), scene.name)
 
 
 def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = None,
@@ -40,7 +40,7 @@ def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = No
     if categories_from_labels or has_knowledge(scene):
         knowledge = scene_knowledge(kb, scene, categories_from_labels)
     entries = tuple(entry for action in kb.actions for entry in evaluate(action, facts, selection, knowledge))
-    return Analysis(scene.name, main, facts.support.get(main), facts.topology.get(main, ()), entries,
+    return Analysis(scene.name, main, facts.support.get(main), facts.subgraphs(main) or (), entries,
                     () if knowledge is None else knowledge.notes)
 
 
@@ -65,7 +65,7 @@ def check_selection(scene: Scene, main: str, primary: str | None, secondary: str
     for role, obj in (("main", main), ("primary", primary), ("secondary", secondary)):
         if obj is None and role != "main":
             continue
-        if not isinstance(obj, str) or obj not in scene.ids:
+        if not isinstance(obj, str) or not scene.has_object(obj):
             named = repr(shown(obj)) if isinstance(obj, str) else shown(repr(obj))
             hand = scene.hand
             raise SelectionError(f"{role} {named} is not an object of scene {shown(scene.name)!r} "

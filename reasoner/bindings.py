@@ -90,7 +90,7 @@ def candidates(binding: RoleBinding, cells, bindings: dict[str, str], facts: Sce
         other = bindings.get(other_role)
         if other is None:  # unbound (or the role itself, in a row of the role with itself): not a constraint here
             continue
-        near = facts.touching.get(other, frozenset())
+        near = facts.touching(other)
         if relation == "T":
             pool &= near
             wanted.append(f"touching the {words(other_role)} {other}")

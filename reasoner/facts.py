@@ -1,59 +1,66 @@
-"""The facts the rules work on, read from a scene's RDF graph with the queries of ``queries/``: who touches
-whom, who rests on what, and each object's topology (the reduction of Fig. 4)."""
+"""The facts the rules work on, read from a scene's triples with the queries of ``queries/`` (compiled into plans,
+reasoner.query_plans): who rests on what, read for the whole scene; who touches an object and an object's topology
+(the reduction of Fig. 4), read for one object when the rules first ask, so that they cost what its neighbours cost."""
 
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Iterable
 
-from rdflib import Graph
-
-from . import queries
+from .query_plans import TripleIndex, Lit, run_plan
 from .topology import Subgraph
 
 
 @dataclass(frozen=True)
 class SceneFacts:
-    """A scene's touching graph as plain sets: the objects (hand excluded), the hand, supports, touching
-    neighbours, the objects resting on each object, and the subgraphs of every object that has a support."""
+    """A scene's objects (hand excluded), its hand, the supports and the objects resting on each object, read at
+    once; touching neighbours and subgraphs asked per object (:meth:`touching`, :meth:`subgraphs`), each read once."""
 
     scene: str
     objects: tuple[str, ...]
     hand: str
     support: dict[str, str]
-    touching: dict[str, frozenset[str]]
     resting_on: dict[str, tuple[str, ...]]
-    topology: dict[str, tuple[Subgraph, ...]]
+    index: TripleIndex = field(repr=False, compare=False)
+    _touching: dict = field(default_factory=dict, repr=False, compare=False)
+    _subgraphs: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def touching(self, obj: str) -> frozenset[str]:
+        """The ids of the objects that touch ``obj`` (queries/touching.rq with ?a bound)."""
+        found = self._touching.get(obj)
+        if found is None:
+            found = self._touching[obj] = frozenset(row["b"].value for row in
+                                                    run_plan("touching", self.index, a=Lit(obj)))
+        return found
+
+    def subgraphs(self, main: str) -> tuple[Subgraph, ...] | None:
+        """The subgraphs of Fig. 4 around ``main`` in the order of the neighbours' ids (queries/topology.rq with
+        ?main bound), or None when it rests on nothing."""
+        if main not in self._subgraphs:
+            rows = run_plan("topology", self.index, main=Lit(main))
+            self._subgraphs[main] = tuple(sorted(
+                (Subgraph(row["neighbour"].value if "neighbour" in row else None, int(row["type"].value))
+                 for row in rows), key=lambda s: s.neighbour or "")) or None
+        return self._subgraphs[main]
 
 
-def read_facts(graph: Graph, scene_name: str) -> SceneFacts:
-    """Run the scene queries over a scene graph (see reasoner.scene.scene_to_graph) and collect the facts."""
-    rows = queries.run("scene_objects", graph)
-    ids = {row.object: str(row.id) for row in rows}
+def read_facts(triples: Iterable[tuple], scene_name: str) -> SceneFacts:
+    """Index a scene's triples (plan terms: reasoner.scene.scene_statements with reasoner.query_plans.PLAN_TERMS) and
+    read its objects and supports (queries/scene_objects.rq)."""
+    index = TripleIndex(triples)
+    rows = run_plan("scene_objects", index)
+    ids = {row["object"]: row["id"].value for row in rows}
     objects, hand, support = set(), None, {}
     for row in rows:
-        if bool(row.hand):
-            hand = ids[row.object]
+        if row["hand"].value == "true":
+            hand = ids[row["object"]]
         else:
-            objects.add(ids[row.object])
-        if row.support is not None:
-            support[ids[row.object]] = ids[row.support]
-    touching: dict[str, set[str]] = defaultdict(set)
-    for row in queries.run("touching", graph):
-        touching[str(row.a)].add(str(row.b))
+            objects.add(ids[row["object"]])
+        if "support" in row:
+            support[ids[row["object"]]] = ids[row["support"]]
     resting: dict[str, list[str]] = defaultdict(list)
     for child, parent in sorted(support.items()):
         resting[parent].append(child)
-    topology: dict[str, list[Subgraph]] = defaultdict(list)
-    for row in queries.run("topology", graph):
-        topology[str(row.main)].append(Subgraph(str(row.neighbour) if row.neighbour is not None else None,
-                                                int(row.type)))
-    return SceneFacts(
-        scene=scene_name,
-        objects=tuple(sorted(objects)),
-        hand=hand,
-        support=support,
-        touching={key: frozenset(value) for key, value in touching.items()},
-        resting_on={key: tuple(value) for key, value in resting.items()},
-        topology={key: tuple(sorted(value, key=lambda s: s.neighbour or "")) for key, value in topology.items()},
-    )
+    return SceneFacts(scene_name, tuple(sorted(objects)), hand, support,
+                      {key: tuple(value) for key, value in resting.items()}, index)

@@ -61,7 +61,7 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     levels = plan(action, frozenset(selection))
     main = selection["main"]
     topology = topology_failures(action.label, action.topologies, main, facts.support.get(main),
-                                 facts.topology.get(main))
+                                 facts.subgraphs(main))
     results: list[ActionVerdict] = []
     bindings: dict[str, str] = {}  # the roles bound so far (an unbound role is absent)
 
@@ -116,12 +116,11 @@ def _check(action: ActionDefinition, level: Level, bindings: dict[str, str], fac
         if obj is not None and obj == bindings.get(second):
             failures.append(f"binding: the {words(first)} {obj} is also the {words(second)}; "
                             f"{action.label} needs them to be different objects")
-    touching = facts.touching
     for first, second, relation in level.cells:
         a, b = bindings.get(first), bindings.get(second)
         if a is None or b is None or a == b:
             continue
-        touch = b in touching.get(a, ())
+        touch = b in facts.touching(a)
         if relation == "T" and not touch:
             failures.append(f"precondition: the {words(first)} {a} and the {words(second)} {b} must touch "
                             "(T), but they do not")

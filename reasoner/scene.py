@@ -20,7 +20,7 @@ from __future__ import annotations
 import re
 import reprlib
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -30,6 +30,7 @@ from rdflib import Graph, Literal, Namespace, URIRef
 from rdflib.namespace import RDF, RDFS, XSD
 
 from . import queries
+from .engine import RDFLIB_TERMS, Terms
 from .errors import SceneError
 from .inputs import input_file, quiet_rdflib, read_json, shown
 from .rdfxml import ordered_graph
@@ -84,14 +85,30 @@ class Scene:
     comment: str | None = None
     clouds: str | None = None
     _by_id: dict = field(default=None, repr=False, compare=False, hash=False)
+    # computed once, so that the caches keyed by scenes (their hash) and id look-ups cost no more for a large scene
+    _ids: tuple = field(default=None, init=False, repr=False, compare=False, hash=False)
+    _hand: str | None = field(default=None, init=False, repr=False, compare=False, hash=False)
+    _hash: int | None = field(default=None, init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_id", {obj.id: obj for obj in self.objects})
+        object.__setattr__(self, "_ids", tuple(self._by_id))
+
+    def __hash__(self) -> int:
+        """The hash of the scene's value, computed once (a Scene is immutable)."""
+        if self._hash is None:
+            object.__setattr__(self, "_hash", hash((self.name, self.objects, self.touching, self.comment,
+                                                    self.clouds)))
+        return self._hash
 
     @property
     def ids(self) -> tuple[str, ...]:
         """The object ids in the order of the scene file."""
-        return tuple(self._by_id)
+        return self._ids
+
+    def has_object(self, object_id: str) -> bool:
+        """Whether the scene has an object with this id."""
+        return object_id in self._by_id
 
     def object(self, object_id: str) -> SceneObject:
         """The object with this id; raise KeyError if there is none."""
@@ -100,11 +117,14 @@ class Scene:
     @property
     def hand(self) -> str:
         """The id of the hand object; SceneError for a Scene built without one (make_scene adds it)."""
-        for obj in self.objects:
-            if getattr(obj, "hand", False) is True:
-                return obj.id
-        raise SceneError(f"scene {shown(self.name)!r} has no hand; build scenes with reasoner.scene.make_scene, "
-                         "which adds the robot's hand")
+        found = self._hand
+        if found is None:
+            found = next((obj.id for obj in self.objects if getattr(obj, "hand", False) is True), None)
+            if found is None:
+                raise SceneError(f"scene {shown(self.name)!r} has no hand; build scenes with "
+                                 "reasoner.scene.make_scene, which adds the robot's hand")
+            object.__setattr__(self, "_hand", found)
+        return found
 
 
 def make_scene(name: str, objects, touching=(), comment: str | None = None, clouds: str | None = None,
@@ -391,32 +411,43 @@ def scene_namespace(scene_name: str) -> Namespace:
 
 
 def scene_to_graph(scene: Scene) -> Graph:
-    """Assert a scene as OWL individuals: an aff:Scene, its aff:SceneObject (aff:Hand) members, aff:restsOn and
-    aff:touches (written in both directions, since rdflib does no OWL reasoning)."""
-    ns = scene_namespace(scene.name)
+    """Assert a scene as OWL individuals (see :func:`scene_statements`) in an rdflib graph."""
     graph = ordered_graph()  # the same document on every run
     graph.bind("aff", AFF)
-    graph.bind("scene", ns)
-    scene_iri = scene_node(scene.name)
-    graph.add((scene_iri, RDF.type, AFF.Scene))
-    graph.add((scene_iri, AFF.sceneName, Literal(scene.name)))
-    if scene.comment:
-        graph.add((scene_iri, RDFS.comment, Literal(scene.comment)))
-    for obj in scene.objects:
-        node = ns[obj.id]
-        graph.add((node, RDF.type, AFF.Hand if obj.hand else AFF.SceneObject))
-        graph.add((node, AFF.objectId, Literal(obj.id)))
-        graph.add((node, AFF.inScene, scene_iri))
-        if obj.label is not None:
-            graph.add((node, RDFS.label, Literal(obj.label)))
-        if obj.comment is not None:
-            graph.add((node, RDFS.comment, Literal(obj.comment)))
-        if obj.on is not None:
-            graph.add((node, AFF.restsOn, ns[obj.on]))
-    for a, b in sorted(scene.touching):  # sorted: the graph's triples in the same order on every run
-        graph.add((ns[a], AFF.touches, ns[b]))
-        graph.add((ns[b], AFF.touches, ns[a]))
+    graph.bind("scene", scene_namespace(scene.name))
+    for triple in scene_statements(scene):
+        graph.add(triple)
     return graph
+
+
+def scene_statements(scene: Scene, terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
+    """The triples asserting a scene as OWL individuals, made of ``terms`` (rdflib's by default): an aff:Scene, its
+    aff:SceneObject (aff:Hand) members, aff:restsOn and aff:touches (written in both directions, since rdflib does no
+    OWL reasoning), in the same order on every run."""
+    ns, iri, text, aff = str(scene_namespace(scene.name)), terms.iri, terms.text, terms.aff
+    a, label, comment = iri(str(RDF.type)), iri(str(RDFS.label)), iri(str(RDFS.comment))
+    object_id, in_scene, rests_on, touches = aff("objectId"), aff("inScene"), aff("restsOn"), aff("touches")
+    scene_iri = iri(str(scene_node(scene.name)))
+    yield scene_iri, a, aff("Scene")
+    yield scene_iri, aff("sceneName"), text(scene.name)
+    if scene.comment:
+        yield scene_iri, comment, text(scene.comment)
+    node = {obj.id: iri(ns + obj.id) for obj in scene.objects}
+    hand, scene_object = aff("Hand"), aff("SceneObject")
+    for obj in scene.objects:
+        subject = node[obj.id]
+        yield subject, a, hand if obj.hand else scene_object
+        yield subject, object_id, text(obj.id)
+        yield subject, in_scene, scene_iri
+        if obj.label is not None:
+            yield subject, label, text(obj.label)
+        if obj.comment is not None:
+            yield subject, comment, text(obj.comment)
+        if obj.on is not None:
+            yield subject, rests_on, node[obj.on]
+    for first, second in sorted(scene.touching):  # sorted: the graph's triples in the same order on every run
+        yield node[first], touches, node[second]
+        yield node[second], touches, node[first]
 
 
 TURTLE_OBJECT_PREDICATES = {RDF.type, RDFS.label, RDFS.comment, AFF.objectId, AFF.restsOn, AFF.touches,

@@ -7,7 +7,7 @@ from reasoner.scene import SceneObject, make_scene
 
 
 def subgraphs(scene, main):
-    return scene_facts(scene).topology.get(main)
+    return scene_facts(scene).subgraphs(main)
 
 
 def test_type_1_main_touches_only_its_support():
