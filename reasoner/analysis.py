@@ -4,15 +4,16 @@
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Iterator
 
 from .errors import OntologyError, SceneError, SelectionError
 from .facts import SceneFacts, read_facts
 from .inputs import check_type, shown
 from .knowledge import KnowledgeBase
 from .object_knowledge import has_knowledge, scene_knowledge
-from .results import ActionVerdict, Analysis, BoundPrimitive  # noqa: F401  (the results' public home is here too)
-from .rules import evaluate
 from .query_plans import PLAN_TERMS
+from .results import ActionVerdict, Analysis, AnalysisSummary, BoundPrimitive  # noqa: F401  (their public home too)
+from .rules import evaluate, tally
 from .scene import Scene, check_scene, scene_statements
 
 
@@ -33,22 +34,44 @@ def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = No
     (reasoner.object_knowledge: HermiT, cached); ``categories_from_labels`` also takes an object's label as its
     category where it is a category's label, and the analysis's notes say so. SceneError for knowledge the
     ontology cannot read or finds inconsistent."""
-    check_arguments(kb, scene)
-    selection = check_selection(scene, main, primary, secondary)
-    facts = scene_facts(scene)
-    knowledge = None
-    if categories_from_labels or has_knowledge(scene):
-        knowledge = scene_knowledge(kb, scene, categories_from_labels)
+    facts, selection, knowledge = _prepared(kb, scene, main, primary, secondary, categories_from_labels)
     entries = tuple(entry for action in kb.actions for entry in evaluate(action, facts, selection, knowledge))
     return Analysis(scene.name, main, facts.support.get(main), facts.subgraphs(main) or (), entries,
                     () if knowledge is None else knowledge.notes)
 
 
-def analyse_all(kb: KnowledgeBase, scene: Scene, *, categories_from_labels: bool = False) -> tuple[Analysis, ...]:
-    """Analyse every object of the scene (the hand excepted) as main, with no primary or secondary given."""
+def summarise(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = None,
+              secondary: str | None = None, *, categories_from_labels: bool = False) -> AnalysisSummary:
+    """What :func:`analyse` decides, with the bindings of each action counted rather than listed (reasoner.rules.tally:
+    the roles tried over the scene are not bound one by one where their candidates fare alike). The same arguments
+    and errors as :func:`analyse`."""
+    facts, selection, knowledge = _prepared(kb, scene, main, primary, secondary, categories_from_labels)
+    summaries = tuple(tally(action, facts, selection, knowledge) for action in kb.actions)
+    return AnalysisSummary(scene.name, main, facts.support.get(main), facts.subgraphs(main) or (), summaries,
+                           () if knowledge is None else knowledge.notes)
+
+
+def _prepared(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None, secondary: str | None,
+              categories_from_labels: bool) -> tuple[SceneFacts, dict[str, str], object]:
+    """The arguments checked, and the scene's facts, the selection by role and the scene's object knowledge (None
+    when it states none and labels are not taken as categories)."""
     check_arguments(kb, scene)
-    return tuple(analyse(kb, scene, main, categories_from_labels=categories_from_labels)
-                 for main in scene_facts(scene).objects)
+    selection = check_selection(scene, main, primary, secondary)
+    knowledge = None
+    if categories_from_labels or has_knowledge(scene):
+        knowledge = scene_knowledge(kb, scene, categories_from_labels)
+    return scene_facts(scene), selection, knowledge
+
+
+def analyse_all(kb: KnowledgeBase, scene: Scene, *, summarised: bool = False,
+                categories_from_labels: bool = False) -> Iterator[Analysis] | Iterator[AnalysisSummary]:
+    """Analyse every object of the scene (the hand excepted) as main, with no primary or secondary given, one main
+    after the other as the result is iterated; with ``summarised``, each as :func:`summarise` does. The arguments
+    are checked at the call."""
+    check_arguments(kb, scene)
+    judge = summarise if summarised else analyse
+    return (judge(kb, scene, main, categories_from_labels=categories_from_labels)
+            for main in scene_facts(scene).objects)
 
 
 def check_arguments(kb: KnowledgeBase, scene: Scene) -> None:

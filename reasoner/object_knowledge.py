@@ -122,8 +122,9 @@ def fill(template: str, bindings: dict[str, str]) -> str:
                              else bindings.get(m.group(1), m.group(1).replace("_", " ")), template)
 
 
+@lru_cache(maxsize=64)
 def has_knowledge(scene: Scene) -> bool:
-    """Whether any object of ``scene`` states a category or a fact."""
+    """Whether any object of ``scene`` states a category or a fact (cached per scene)."""
     return any(obj.categories or obj.facts for obj in scene.objects)
 
 

@@ -125,35 +125,115 @@ def _pattern(node) -> Plan:
 
 
 def _bgp(node) -> Plan:
-    """A basic graph pattern: at each step the pattern with the most positions bound is looked up next."""
+    """A basic graph pattern: at each step the pattern with the most positions bound is looked up next (the order
+    worked out once for each set of variables bound on entry)."""
     patterns = [tuple(_slot(term) for term in triple) for triple in node.triples]
+    variables = {slot for pattern in patterns for slot in pattern if isinstance(slot, Var)}
+    orders: dict[frozenset, Plan] = {}
 
     def run(index: TripleIndex, solution: Solution) -> Iterator[Solution]:
-        yield from _join(index, patterns, solution)
+        bound = frozenset(variables.intersection(solution))
+        lookups = orders.get(bound)
+        if lookups is None:
+            lookups = orders[bound] = _chained([_lookup(step) for step in _lookup_steps(patterns, bound)])
+        return lookups(index, solution)
 
     return run
 
 
-def _join(index: TripleIndex, patterns: list, solution: Solution) -> Iterator[Solution]:
-    if not patterns:
-        yield solution
-        return
-    ranked = [(sum(not isinstance(slot, Var) or slot in solution for slot in pattern), -position)
-              for position, pattern in enumerate(patterns)]
-    chosen = patterns[-max(ranked)[1]]
-    rest = [pattern for pattern in patterns if pattern is not chosen]
-    values = [solution.get(slot) if isinstance(slot, Var) else slot for slot in chosen]
-    for triple in index.match(*values):
-        extended = solution
-        for slot, term in zip(chosen, triple):
-            if isinstance(slot, Var) and slot not in extended:
-                if extended is solution:
-                    extended = dict(solution)
+#: How a position of a pattern is filled at a look-up: a constant, a variable bound before, a variable the look-up
+#: binds, or one it binds twice in the same pattern (the two must agree).
+CONSTANT, BOUND, NEW, AGAIN = range(4)
+_NOTHING: dict = {}
+
+
+def _lookup_steps(patterns: list[tuple], bound: frozenset) -> list[tuple]:
+    """The patterns in the order they are looked up, given the variables ``bound`` on entry; each a tuple of
+    (how it is filled, constant or variable) per position."""
+    waiting, known, steps = list(patterns), set(bound), []
+    while waiting:
+        chosen = max(waiting, key=lambda pattern: sum(not isinstance(slot, Var) or slot in known for slot in pattern))
+        waiting.remove(chosen)
+        step, new = [], set()
+        for slot in chosen:
+            if not isinstance(slot, Var):
+                step.append((CONSTANT, slot))
+            elif slot in known:
+                step.append((BOUND, slot))
+            else:
+                step.append((AGAIN if slot in new else NEW, slot))
+                new.add(slot)
+        known |= new
+        steps.append(tuple(step))
+    return steps
+
+
+def _chained(lookups: list[Plan]) -> Plan:
+    """The solutions of look-ups done one after the other, each extending the solutions of the one before."""
+    if not lookups:
+        return lambda index, solution: iter((solution,))
+    first, rest = lookups[0], _chained(lookups[1:]) if len(lookups) > 1 else None
+    if rest is None:
+        return first
+
+    def run(index, solution):
+        for found in first(index, solution):
+            yield from rest(index, found)
+
+    return run
+
+
+def _lookup(step: tuple) -> Plan:
+    """One pattern's look-up in the index: the common shapes (predicate given, subject or object given or bound)
+    read the index directly; any other goes through TripleIndex.match."""
+    (how_s, s), (how_p, p), (how_o, o) = step
+    if how_p != CONSTANT or AGAIN in (how_s, how_o):
+        return lambda index, solution: _matched(index, step, solution)
+
+    def value(how, slot):
+        return (lambda solution: slot) if how == CONSTANT else (lambda solution: solution[slot])
+
+    if how_s != NEW and how_o != NEW:
+        subject, obj = value(how_s, s), value(how_o, o)
+
+        def holds(index, solution):
+            if obj(solution) in index.by_subject.get(subject(solution), _NOTHING).get(p, _NOTHING):
+                yield solution
+        return holds
+    if how_s != NEW:
+        subject = value(how_s, s)
+
+        def objects(index, solution):
+            for found in index.by_subject.get(subject(solution), _NOTHING).get(p, _NOTHING):
+                yield {**solution, o: found}
+        return objects
+    if how_o != NEW:
+        obj = value(how_o, o)
+
+        def subjects(index, solution):
+            for found in index.by_object.get(p, _NOTHING).get(obj(solution), _NOTHING):
+                yield {**solution, s: found}
+        return subjects
+
+    def pairs(index, solution):
+        for found_o, found_s in index.by_object.get(p, _NOTHING).items():
+            for subject in found_s:
+                yield {**solution, s: subject, o: found_o}
+    return pairs
+
+
+def _matched(index: TripleIndex, step: tuple, solution: Solution) -> Iterator[Solution]:
+    """The general look-up of one pattern (a variable predicate, or a variable twice in the pattern)."""
+    wanted = [slot if how == CONSTANT else solution[slot] if how == BOUND else None for how, slot in step]
+    for triple in index.match(*wanted):
+        extended = dict(solution)
+        for (how, slot), term in zip(step, triple):
+            if how == NEW:
                 extended[slot] = term
-            elif isinstance(slot, Var) and extended[slot] != term:  # a variable twice in one pattern
+            elif how == AGAIN and extended[slot] != term:
                 break
         else:
-            yield from _join(index, rest, extended)
+            yield extended
 
 
 def _slot(term):

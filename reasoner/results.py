@@ -1,11 +1,12 @@
 """What an analysis returns: for one main object, every action's verdicts (one per binding of its roles) with
-their reasons and bound movement primitives, as frozen dataclasses, and their JSON form (``afford analyze --json``
-is :meth:`Analysis.to_dict`)."""
+their reasons and bound movement primitives, or counted per action (a summary), as frozen dataclasses, and their
+JSON form (``afford analyze --json`` is :meth:`Analysis.to_dict`)."""
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from .model import PrimitiveStep, Transform
 from .topology import Subgraph
@@ -85,11 +86,67 @@ class ActionVerdict:
 def summary_verdict(entries: Sequence[ActionVerdict]) -> str:
     """The verdict on an action over the verdicts of its bindings: permitted if any is, else needs_knowledge if
     any is, else denied (Table 2's cells)."""
-    verdicts = {entry.verdict for entry in entries}
+    return summary_of_counts(Counter(entry.verdict for entry in entries))
+
+
+def summary_of_counts(counts: Mapping[str, int]) -> str:
+    """The verdict on an action from the number of its bindings with each verdict (see :func:`summary_verdict`)."""
     for verdict in (PERMITTED, NEEDS_KNOWLEDGE):
-        if verdict in verdicts:
+        if counts.get(verdict):
             return verdict
     return DENIED
+
+
+@dataclass(frozen=True)
+class ActionSummary:
+    """The verdicts on one action over all the bindings of its roles, counted, not listed: the summary verdict, how
+    many bindings were judged, how many are permitted and how many need knowledge, and each reason against the others
+    with the number of bindings it holds for, in the order the reasons first come."""
+
+    action: str
+    label: str
+    verdict: str
+    bindings: int
+    permitted: int
+    needs_knowledge: int
+    denials: tuple[tuple[str, int], ...]
+
+    def to_dict(self) -> dict:
+        """The JSON form: action, label, verdict, the counts, and the denials as {reason, bindings}."""
+        return {"action": self.action, "label": self.label, "verdict": self.verdict, "bindings": self.bindings,
+                "permitted": self.permitted, "needs_knowledge": self.needs_knowledge,
+                "denials": [{"reason": reason, "bindings": count} for reason, count in self.denials]}
+
+
+def summarise_entries(entries: Sequence[ActionVerdict]) -> ActionSummary:
+    """The summary of one action's entries (its verdicts, one per binding, as an Analysis lists them)."""
+    denials: dict[str, int] = {}
+    for entry in entries:
+        for reason in dict.fromkeys(entry.reasons):
+            denials[reason] = denials.get(reason, 0) + 1
+    counts = Counter(entry.verdict for entry in entries)
+    return ActionSummary(entries[0].action, entries[0].label, summary_of_counts(counts), len(entries),
+                         counts[PERMITTED], counts[NEEDS_KNOWLEDGE], tuple(denials.items()))
+
+
+@dataclass(frozen=True)
+class AnalysisSummary:
+    """The verdicts for one main object of one scene with the bindings of each action counted (an ActionSummary per
+    action, in the knowledge base's order), with the main's support and subgraphs (Fig. 4)."""
+
+    scene: str
+    main: str
+    support: str | None
+    subgraphs: tuple[Subgraph, ...]
+    actions: tuple[ActionSummary, ...]
+    notes: tuple[str, ...] = ()
+
+    def verdict(self, action: str) -> str:
+        """The summary verdict on an action (Table 2's cell); raise KeyError for an action the analysis lacks."""
+        for summary in self.actions:
+            if summary.action == action:
+                return summary.verdict
+        raise KeyError(action)
 
 
 @dataclass(frozen=True)

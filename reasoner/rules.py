@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Callable
 
 from .bindings import binding_order, candidates, derived_options, effective_kind, words
 from .facts import SceneFacts
 from .model import ActionDefinition, RoleBinding
-from .results import ActionVerdict, bound_primitives
+from .results import ActionSummary, ActionVerdict, bound_primitives, summary_of_counts
 from .topology import topology_failures
 from .vocabulary import DENIED, INDEPENDENT_KINDS, NEEDS_KNOWLEDGE, PERMITTED
 
@@ -53,24 +54,62 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     """Every verdict on ``action`` for the selection (``main`` and optionally ``primary``, ``secondary``): one per
     binding of its tried roles, or a single denial when no object can fill one of them. ``knowledge`` (a
     reasoner.object_knowledge.SceneKnowledge, or None) decides the knowledge preconditions of an action that needs
-    knowledge; without it, or without preconditions for the action, such an action needs knowledge.
+    knowledge; without it, or without preconditions for the action, such an action needs knowledge."""
+    results: list[ActionVerdict] = []
 
-    Roles are bound one after the other (see :func:`plan`); the precondition cells and the distinctness of two
-    roles are checked as soon as both are bound, so the work shared by many candidates is done once.
-    """
+    def judged(bindings: dict[str, str], reasons: list[str], count: int) -> None:
+        verdict, reasons, held = _judgement(action, bindings, reasons, knowledge)
+        primitives = bound_primitives(action.steps, bindings) if verdict == PERMITTED else ()
+        results.append(ActionVerdict(action.id, action.label, verdict, bindings.copy(), reasons, primitives, held))
+
+    _descend(action, facts, selection, knowledge, judged, collapse=False)
+    return results
+
+
+def tally(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str], knowledge=None) -> ActionSummary:
+    """The verdicts :func:`evaluate` gives, counted: how many bindings each verdict has and how many each reason
+    denies. The candidates of a role tried last are counted, not bound one by one, when they all fare alike (as
+    they do unless object knowledge judges each binding)."""
+    verdicts = {PERMITTED: 0, DENIED: 0, NEEDS_KNOWLEDGE: 0}
+    denials: dict[str, int] = {}
+
+    def judged(bindings: dict[str, str], reasons: list[str], count: int) -> None:
+        verdict, reasons, _ = _judgement(action, bindings, reasons, knowledge)
+        verdicts[verdict] += count
+        for reason in dict.fromkeys(reasons):
+            denials[reason] = denials.get(reason, 0) + count
+
+    _descend(action, facts, selection, knowledge, judged, collapse=True)
+    return ActionSummary(action.id, action.label, summary_of_counts(verdicts), sum(verdicts.values()),
+                         verdicts[PERMITTED], verdicts[NEEDS_KNOWLEDGE], tuple(denials.items()))
+
+
+def _descend(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str], knowledge,
+             judged: Callable[[dict[str, str], list[str], int], None], collapse: bool) -> None:
+    """Bind the roles of ``action`` one after the other (see :func:`plan`), checking the precondition cells and the
+    distinctness of two roles as soon as both are bound (so the work shared by many candidates is done once), and
+    hand each binding with the reasons against it to ``judged`` (with ``count`` 1). With ``collapse``, the
+    candidates of a role tried last come as one binding with their number as ``count`` when the verdict cannot
+    tell them apart (they pass their cells by construction; object knowledge would judge each)."""
     levels = plan(action, frozenset(selection))
     main = selection["main"]
     topology = topology_failures(action.label, action.topologies, main, facts.support.get(main),
                                  facts.subgraphs(main))
-    results: list[ActionVerdict] = []
+    collapse = collapse and not (action.knowledge and knowledge is not None)
     bindings: dict[str, str] = {}  # the roles bound so far (an unbound role is absent)
 
     def descend(index: int, failures: list[str]) -> None:
         if index == len(levels):
-            results.append(_verdict(action, bindings.copy(), failures + topology, knowledge))
+            judged(bindings, failures + topology, 1)
             return
         level = levels[index]
-        for obj, failure in _options(action, level, bindings, bool(failures), facts, selection):
+        options = _options(action, level, bindings, bool(failures), facts, selection)
+        if collapse and level.tried and index == len(levels) - 1 and options[0][0] is not None:
+            bindings[level.binding.role] = options[0][0]
+            judged(bindings, failures + topology, len(options))
+            del bindings[level.binding.role]
+            return
+        for obj, failure in options:
             if obj is None:
                 bindings.pop(level.binding.role, None)
             else:
@@ -82,30 +121,29 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
         bindings.pop(level.binding.role, None)
 
     descend(0, [])
-    return results
 
 
-def _verdict(action: ActionDefinition, bindings: dict[str, str], reasons: list[str], knowledge=None) -> ActionVerdict:
-    """The verdict on ``action`` under ``bindings`` given the touching layers' ``reasons`` against it: for an action
-    that needs knowledge, a failing precondition denies it (its reason first), an unknown one leaves it needing
-    knowledge (saying which fact is missing), and when all hold the touching layers decide (docs/knowledge.md)."""
+def _judgement(action: ActionDefinition, bindings: dict[str, str], reasons: list[str],
+               knowledge=None) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
+    """The verdict on ``action`` under ``bindings`` given the touching layers' ``reasons`` against it, with the reasons
+    it gives and the object knowledge that held: for an action that needs knowledge, a failing precondition denies
+    it (its reason first), an unknown one leaves it needing knowledge (saying which fact is missing), and when all
+    hold the touching layers decide (docs/knowledge.md)."""
     held: tuple[str, ...] = ()
     if action.knowledge:
         judged = None if knowledge is None else knowledge.judge(action.id, bindings)
         if judged is None:
-            return ActionVerdict(action.id, action.label, NEEDS_KNOWLEDGE, bindings, (action.knowledge, *reasons), ())
+            return NEEDS_KNOWLEDGE, (action.knowledge, *reasons), ()
         failing = [text for outcome, text in judged if outcome == "fails"]
         unknown = [text for outcome, text in judged if outcome == "unknown"]
         if failing:
-            return ActionVerdict(action.id, action.label, DENIED, bindings, (*failing, *reasons), ())
+            return DENIED, (*failing, *reasons), ()
         if unknown:
-            return ActionVerdict(action.id, action.label, NEEDS_KNOWLEDGE, bindings,
-                                 (action.knowledge, *unknown, *reasons), ())
+            return NEEDS_KNOWLEDGE, (action.knowledge, *unknown, *reasons), ()
         held = tuple(text for _, text in judged)
     if reasons:
-        return ActionVerdict(action.id, action.label, DENIED, bindings, tuple(reasons), (), held)
-    return ActionVerdict(action.id, action.label, PERMITTED, bindings, (), bound_primitives(action.steps, bindings),
-                         held)
+        return DENIED, tuple(reasons), held
+    return PERMITTED, (), held
 
 
 def _check(action: ActionDefinition, level: Level, bindings: dict[str, str], facts: SceneFacts,

@@ -22,7 +22,7 @@ def scene2(kb):
     """Scene 2, its analyses, its compact graph and its graph with every binding (both in rdflib's store, whose
     literals come back as they were added)."""
     scene = read_scene(SCENES / "scene2.json")
-    return (scene, analyse_all(kb, scene), full_graph(kb, scene, engine="rdflib"),
+    return (scene, tuple(analyse_all(kb, scene)), full_graph(kb, scene, engine="rdflib"),
             full_graph(kb, scene, engine="rdflib", all_bindings=True))
 
 

@@ -1,0 +1,61 @@
+"""Analyses with the bindings of each action counted (reasoner.analysis.summarise, analyse_all(summarised=True)):
+they count what the listed entries hold, on scenes with and without a selection and with object knowledge, and
+analyse_all hands out one main at a time."""
+
+from collections.abc import Iterator
+from itertools import groupby
+
+import pytest
+
+from conftest import SCENES, build_scene
+from reasoner.analysis import analyse, analyse_all, summarise
+from reasoner.results import AnalysisSummary, summarise_entries
+from reasoner.scene import read_scene
+
+
+def _counted_from_entries(analysis):
+    return tuple(summarise_entries(list(group)) for _, group in groupby(analysis.actions, key=lambda e: e.action))
+
+
+@pytest.mark.parametrize("name", ["scene1.json", "scene2.json", "scene3.json", "knowledge/kitchen.json"])
+def test_a_summary_counts_what_the_entries_list(kb, name):
+    scene = read_scene(SCENES / name)
+    for main in scene.ids:
+        if main == scene.hand:
+            continue
+        summary = summarise(kb, scene, main)
+        assert summary.actions == _counted_from_entries(analyse(kb, scene, main)), main
+        assert [s.action for s in summary.actions] == [a.id for a in kb.actions]
+
+
+def test_a_summary_with_a_selection_counts_alike(kb, paper_scenes):
+    scene = paper_scenes["scene2.json"]
+    summary = summarise(kb, scene, "apple", "yellow_pedestal", "blue_plate")
+    assert summary.actions == _counted_from_entries(analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate"))
+
+
+def test_the_counts_of_a_small_scene(kb):
+    scene = build_scene({"table": None, "a": "table", "b": "table", "c": "table", "d": "table"},
+                        [("a", "b"), ("a", "c")])
+    summary = summarise(kb, scene, "a")
+    by_action = {s.action: s for s in summary.actions}
+    # push apart: the primary must touch the main: b or c, both also on the table (topology 2): both permitted
+    assert (by_action["push_apart"].bindings, by_action["push_apart"].permitted) == (2, 2)
+    # pick and place: the secondary must not touch the main a: only d; but a touches b and c (topology 2, permitted)
+    assert (by_action["pick_and_place"].bindings, by_action["pick_and_place"].permitted) == (1, 1)
+    # cut permits topology 1 only: its one binding is denied for each of the two neighbours
+    cut = by_action["cut"]
+    assert (cut.verdict, cut.bindings, cut.permitted, len(cut.denials)) == ("denied", 1, 0, 2)
+    assert all(count == 1 for _, count in cut.denials)
+
+
+def test_analyse_all_hands_out_one_main_at_a_time(kb, paper_scenes):
+    scene = paper_scenes["scene1.json"]
+    analyses = analyse_all(kb, scene)
+    assert isinstance(analyses, Iterator)
+    first = next(analyses)
+    assert first.actions == analyse(kb, scene, first.main).actions
+    summaries = list(analyse_all(kb, scene, summarised=True))
+    assert all(isinstance(summary, AnalysisSummary) for summary in summaries)
+    assert [s.main for s in summaries] == [first.main] + [a.main for a in analyses]
+    assert summaries == [summarise(kb, scene, s.main) for s in summaries]
