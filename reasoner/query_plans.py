@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from functools import lru_cache
+from operator import itemgetter
 from typing import Callable, Iterable, Iterator, NamedTuple
 
 from rdflib import BNode, Literal, URIRef, Variable
@@ -101,15 +102,18 @@ def compiled(name: str) -> tuple[Plan, tuple[str, ...]]:
     algebra = prepared(name).algebra
     if algebra.name != "SelectQuery":
         raise ValueError(f"query {name}: only select queries are compiled, not {algebra.name}")
+    node = algebra.p
+    while node.name == "Distinct":
+        node = node.p
+    if node.name != "Project":
+        raise ValueError(f"query {name}: a select query's algebra ends in its projection, not {node.name}")
     return _pattern(algebra.p), tuple(str(variable) for variable in algebra.PV)
 
 
 def run_plan(name: str, index: TripleIndex, **bindings) -> list[dict]:
     """The rows of the shipped query ``name`` over ``index``, the given variables bound to plan terms (their values
     substituted, as Oxigraph's substitutions do): one dict per row, an unbound variable absent."""
-    plan, variables = compiled(name)
-    return [{variable: row[variable] for variable in variables if variable in row}
-            for row in plan(index, dict(bindings))]
+    return list(compiled(name)[0](index, bindings))
 
 
 # ---------------------------------------------------------------- patterns
@@ -128,14 +132,15 @@ def _bgp(node) -> Plan:
     """A basic graph pattern: at each step the pattern with the most positions bound is looked up next (the order
     worked out once for each set of variables bound on entry)."""
     patterns = [tuple(_slot(term) for term in triple) for triple in node.triples]
-    variables = {slot for pattern in patterns for slot in pattern if isinstance(slot, Var)}
-    orders: dict[frozenset, Plan] = {}
+    variables = tuple(dict.fromkeys(slot for pattern in patterns for slot in pattern if isinstance(slot, Var)))
+    orders: dict[tuple, Plan] = {}
 
     def run(index: TripleIndex, solution: Solution) -> Iterator[Solution]:
-        bound = frozenset(variables.intersection(solution))
-        lookups = orders.get(bound)
+        key = tuple(map(solution.__contains__, variables))  # which variables are bound on entry
+        lookups = orders.get(key)
         if lookups is None:
-            lookups = orders[bound] = _chained([_lookup(step) for step in _lookup_steps(patterns, bound)])
+            bound = frozenset(v for v, known in zip(variables, key) if known)
+            lookups = orders[key] = _chained([_lookup(step) for step in _lookup_steps(patterns, bound)])
         return lookups(index, solution)
 
     return run
@@ -191,14 +196,15 @@ def _lookup(step: tuple) -> Plan:
         return lambda index, solution: _matched(index, step, solution)
 
     def value(how, slot):
-        return (lambda solution: slot) if how == CONSTANT else (lambda solution: solution[slot])
+        return (lambda solution: slot) if how == CONSTANT else itemgetter(slot)
 
     if how_s != NEW and how_o != NEW:
         subject, obj = value(how_s, s), value(how_o, o)
 
         def holds(index, solution):
             if obj(solution) in index.by_subject.get(subject(solution), _NOTHING).get(p, _NOTHING):
-                yield solution
+                return iter((solution,))
+            return iter(())
         return holds
     if how_s != NEW:
         subject = value(how_s, s)
@@ -246,7 +252,11 @@ def _slot(term):
 
 
 def _join_node(node) -> Plan:
+    """A join: the solutions of its second part extending each of the first's; a VALUES block is taken first, so
+    that the patterns beside it are looked up with its values bound (a join's solutions are the same either way)."""
     first, second = _pattern(node.p1), _pattern(node.p2)
+    if node.p2.name == "ToMultiSet" and node.p1.name != "ToMultiSet":
+        first, second = second, first
 
     def run(index, solution):
         for left in first(index, solution):
@@ -396,6 +406,8 @@ def _holds(condition: Expression, index: TripleIndex, solution: Solution) -> boo
 
 def _truth(term) -> bool:
     """The effective boolean value of a term (SPARQL 1.1, 17.2.2); ExpressionError for an IRI."""
+    if term is TRUE or term is FALSE:
+        return term is TRUE
     if isinstance(term, Lit):
         if term.datatype == BOOLEAN:
             return term.value in ("true", "1")
