@@ -89,6 +89,8 @@ class Scene:
     _ids: tuple = field(default=None, init=False, repr=False, compare=False, hash=False)
     _hand: str | None = field(default=None, init=False, repr=False, compare=False, hash=False)
     _hash: int | None = field(default=None, init=False, repr=False, compare=False, hash=False)
+    # set by make_scene, whose checks a Scene(...) built directly (or dataclasses.replace) skips
+    _checked: bool = field(default=False, init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_id", {obj.id: obj for obj in self.objects})
@@ -189,7 +191,9 @@ def make_scene(name: str, objects, touching=(), comment: str | None = None, clou
     pairs |= {tuple(sorted((obj.id, obj.on))) for obj in objects if obj.on is not None}
     if not hands:
         objects.append(SceneObject(HAND_ID, "robot hand", hand=True, comment=ADDED_HAND_COMMENT))
-    return Scene(name, tuple(objects), frozenset(pairs), comment, clouds)
+    scene = Scene(name, tuple(objects), frozenset(pairs), comment, clouds)
+    object.__setattr__(scene, "_checked", True)
+    return scene
 
 
 def _as_list(value, what: str, source: str) -> list:
@@ -583,7 +587,9 @@ def check_scene(scene: Scene) -> None:
     """Raise SceneError unless ``scene`` is what make_scene builds: tuple of SceneObject values with valid ids, texts
     and supports, no support cycle, exactly one hand, every touching pair a sorted pair of known ids and every
     support a touching pair. The Python API calls it for every Scene it is given, since a Scene(...) built
-    directly skips make_scene's checks. Cached per scene (a Scene is immutable)."""
+    directly skips make_scene's checks. Free for a scene make_scene built; cached per scene (a Scene is immutable)."""
+    if scene._checked:
+        return
     if not isinstance(scene.objects, tuple) or not isinstance(scene.touching, frozenset):
         raise SceneError(f"scene {shown(scene.name)!r}: objects must be a tuple and touching a frozenset; build scenes "
                          "with reasoner.scene.make_scene")
