@@ -71,33 +71,72 @@ def derived_options(binding: RoleBinding, bindings: dict[str, str], facts: Scene
     return None
 
 
-def candidates(binding: RoleBinding, cells, bindings: dict[str, str], facts: SceneFacts) -> tuple[list[str], list[str]]:
+def candidates(binding: RoleBinding, cells, bindings: dict[str, str], facts: SceneFacts) -> list[str]:
     """The objects that can fill a role tried over the scene (enumerated, resting_on, or selected without a
     selection), given the roles bound so far and the precondition ``cells`` (first, second, relation) that its
-    binding makes checkable; and, in words, what they must be."""
-    role = binding.role
-    wanted = []
+    binding makes checkable, sorted."""
+    return sorted(_filtered(*_pool(binding, cells, bindings, facts), bindings))
+
+
+def counted(binding: RoleBinding, cells, bindings: dict[str, str], facts: SceneFacts) -> tuple[str | None, int]:
+    """The first of the :func:`candidates` and how many there are, without listing them: what it costs grows with
+    the neighbours of the bound objects, not with the scene."""
+    pool, touch, apart = _pool(binding, cells, bindings, facts)
+    if touch or pool is not facts.members:  # the candidates are among a few objects
+        found = _filtered(pool, touch, apart, bindings)
+        return (min(found) if found else None), len(found)
+    excluded = pool.intersection(bindings.values()).union(*(pool & near for near in apart))
+    count = len(pool) - len(excluded)
+    # the first object (they are sorted) that is not excluded comes after at most len(excluded) others
+    return (next(obj for obj in facts.objects if obj not in excluded) if count else None), count
+
+
+def _filtered(pool: frozenset[str], touch: list[frozenset[str]], apart: list[frozenset[str]],
+              bindings: dict[str, str]) -> set[str]:
+    """The objects of ``pool`` in every neighbourhood of ``touch``, in none of ``apart``, and not bound already."""
+    found = set(pool.intersection(*touch)) if touch else set(pool)
+    for near in apart:
+        found -= near
+    found.difference_update(bindings.values())
+    return found
+
+
+def _pool(binding: RoleBinding, cells, bindings: dict[str, str],
+          facts: SceneFacts) -> tuple[frozenset[str], list[frozenset[str]], list[frozenset[str]]]:
+    """Where the candidates of a role tried over the scene come from (the objects resting on the role it derives
+    from, or every object), and the neighbourhoods they must be in (cells T) and out of (cells N)."""
     if binding.kind == "resting_on":
         start = bindings.get(binding.relative_to)
-        pool = set(facts.resting_on.get(start, ())) if start is not None else set()
-        wanted.append(f"an object resting on the {words(binding.relative_to)} {start}")
+        pool = frozenset(facts.resting_on.get(start, ())) if start is not None else frozenset()
     else:
-        pool = set(facts.objects)
-        wanted.append("another object than those already bound")
-    pool -= set(bindings.values())
+        pool = facts.members
+    touch, apart = [], []
+    for _, other, relation in _constraints(binding.role, cells, bindings):
+        (touch if relation == "T" else apart).append(facts.touching(other))
+    return pool, touch, apart
+
+
+def wanted(binding: RoleBinding, cells, bindings: dict[str, str]) -> list[str]:
+    """What the objects :func:`candidates` gives must be, in words."""
+    if binding.kind == "resting_on":
+        found = [f"an object resting on the {words(binding.relative_to)} {bindings.get(binding.relative_to)}"]
+    else:
+        found = ["another object than those already bound"]
+    for role, other, relation in _constraints(binding.role, cells, bindings):
+        found.append(f"{'touching' if relation == 'T' else 'not touching'} the {words(role)} {other}")
+    return found
+
+
+def _constraints(role: str, cells, bindings: dict[str, str]) -> list[tuple[str, str, str]]:
+    """The bound roles and objects a role tried over the scene must touch (T) or not touch (N), per precondition
+    cell: (role, object, relation)."""
+    found = []
     for first, second, relation in cells:
         other_role = second if first == role else first
         other = bindings.get(other_role)
-        if other is None:  # unbound (or the role itself, in a row of the role with itself): not a constraint here
-            continue
-        near = facts.touching(other)
-        if relation == "T":
-            pool &= near
-            wanted.append(f"touching the {words(other_role)} {other}")
-        else:
-            pool -= near
-            wanted.append(f"not touching the {words(other_role)} {other}")
-    return sorted(pool), wanted
+        if other is not None:  # unbound (or the role itself, in a row of the role with itself): no constraint here
+            found.append((other_role, other, relation))
+    return found
 
 
 def words(role: str | None) -> str:

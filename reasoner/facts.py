@@ -14,8 +14,9 @@ from .topology import Subgraph
 
 @dataclass(frozen=True)
 class SceneFacts:
-    """A scene's objects (hand excluded), its hand, the supports and the objects resting on each object, read at
-    once; touching neighbours and subgraphs asked per object (:meth:`touching`, :meth:`subgraphs`), each read once."""
+    """A scene's objects (hand excluded; ``members`` as a set), its hand, the supports and the objects resting on
+    each object, read at once; touching neighbours and subgraphs asked per object (:meth:`touching`,
+    :meth:`subgraphs`), each read once."""
 
     scene: str
     objects: tuple[str, ...]
@@ -23,6 +24,7 @@ class SceneFacts:
     support: dict[str, str]
     resting_on: dict[str, tuple[str, ...]]
     index: TripleIndex = field(repr=False, compare=False)
+    members: frozenset[str] = field(repr=False, compare=False)  # the objects, as a set
     _touching: dict = field(default_factory=dict, repr=False, compare=False)
     _subgraphs: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -63,4 +65,4 @@ def read_facts(triples: Iterable[tuple], scene_name: str) -> SceneFacts:
     for child, parent in sorted(support.items()):
         resting[parent].append(child)
     return SceneFacts(scene_name, tuple(sorted(objects)), hand, support,
-                      {key: tuple(value) for key, value in resting.items()}, index)
+                      {key: tuple(value) for key, value in resting.items()}, index, frozenset(objects))

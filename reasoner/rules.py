@@ -9,10 +9,9 @@ from the ontology.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Callable
 
-from .bindings import binding_order, candidates, derived_options, effective_kind, words
+from .bindings import binding_order, candidates, counted, derived_options, effective_kind, wanted, words
 from .facts import SceneFacts
 from .model import ActionDefinition, RoleBinding
 from .results import ActionSummary, ActionVerdict, bound_primitives, summary_of_counts
@@ -32,10 +31,21 @@ class Level:
     tried: bool
 
 
-@lru_cache(maxsize=1024)
+_PLANS: dict[tuple[int, frozenset[str]], tuple[ActionDefinition, tuple[Level, ...]]] = {}
+
+
 def plan(action: ActionDefinition, given: frozenset[str]) -> tuple[Level, ...]:
     """How to judge ``action`` for a selection that gives the roles ``given``: its roles in binding order, each
-    with the checks its binding makes possible."""
+    with the checks its binding makes possible. Kept per action object (hashing a definition costs what it holds)."""
+    kept = _PLANS.get((id(action), given))
+    if kept is None or kept[0] is not action:  # the identity check guards against a reused id()
+        if len(_PLANS) > 4096:
+            _PLANS.clear()
+        kept = _PLANS[id(action), given] = (action, _levels(action, given))
+    return kept[1]
+
+
+def _levels(action: ActionDefinition, given: frozenset[str]) -> tuple[Level, ...]:
     order = binding_order(action.bindings, given)
     independent = {b.role for b in action.bindings if b.kind in INDEPENDENT_KINDS}
     levels = []
@@ -88,39 +98,74 @@ def _descend(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
              judged: Callable[[dict[str, str], list[str], int], None], collapse: bool) -> None:
     """Bind the roles of ``action`` one after the other (see :func:`plan`), checking the precondition cells and the
     distinctness of two roles as soon as both are bound (so the work shared by many candidates is done once), and
-    hand each binding with the reasons against it to ``judged`` (with ``count`` 1). With ``collapse``, the
-    candidates of a role tried last come as one binding with their number as ``count`` when the verdict cannot
-    tell them apart (they pass their cells by construction; object knowledge would judge each)."""
+    hand each binding with the reasons against it to ``judged`` (with ``count`` 1). With ``collapse``, bindings the
+    verdict cannot tell apart come as one, with their number as ``count`` (object knowledge would judge each): the
+    candidates of a role tried last (they pass their cells by construction), and the candidates of a role whose
+    later roles are all its support that rest on one support and fare alike against it (:func:`_alike`)."""
     levels = plan(action, frozenset(selection))
-    main = selection["main"]
+    main, last = selection["main"], len(levels) - 1
     topology = topology_failures(action.label, action.topologies, main, facts.support.get(main),
                                  facts.subgraphs(main))
     collapse = collapse and not (action.knowledge and knowledge is not None)
+    supported = [collapse and level.tried and 0 < len(levels) - 1 - index == sum(
+        later.binding.kind == "support_of" and later.binding.relative_to == level.binding.role
+        for later in levels[index + 1:]) for index, level in enumerate(levels)]
     bindings: dict[str, str] = {}  # the roles bound so far (an unbound role is absent)
 
-    def descend(index: int, failures: list[str]) -> None:
+    def descend(index: int, failures: list[str], weight: int) -> None:
         if index == len(levels):
-            judged(bindings, failures + topology, 1)
+            judged(bindings, failures + topology, weight)
             return
         level = levels[index]
-        options = _options(action, level, bindings, bool(failures), facts, selection)
-        if collapse and level.tried and index == len(levels) - 1 and options[0][0] is not None:
-            bindings[level.binding.role] = options[0][0]
-            judged(bindings, failures + topology, len(options))
-            del bindings[level.binding.role]
-            return
-        for obj, failure in options:
-            if obj is None:
-                bindings.pop(level.binding.role, None)
+        role = level.binding.role
+        if collapse and level.tried and index == last and not failures:
+            first, count = counted(level.binding, level.cells, bindings, facts)
+            if count:
+                bindings[role] = first
+                judged(bindings, topology, weight * count)
+                del bindings[role]
             else:
-                bindings[level.binding.role] = obj
+                judged(bindings, [_nobody(action, level, bindings)] + topology, weight)
+            return
+        options = _options(action, level, bindings, bool(failures), facts, selection)
+        groups = _alike(levels[index + 1:], role, options, facts) if supported[index] else {}
+        for obj, failure in options:
+            alike = groups.get(obj)
+            if alike == 0:  # judged with the first of its group
+                continue
+            if obj is None:
+                bindings.pop(role, None)
+            else:
+                bindings[role] = obj
             found = [failure] if failure else []
             if (level.distinct or level.cells) and not (obj is not None and level.tried):
                 _check(action, level, bindings, facts, found)
-            descend(index + 1, failures + found if found else failures)
-        bindings.pop(level.binding.role, None)
+            descend(index + 1, failures + found if found else failures, weight * (alike or 1))
+        bindings.pop(role, None)
 
-    descend(0, [])
+    descend(0, [], 1)
+
+
+def _alike(later: tuple[Level, ...], role: str, options, facts: SceneFacts) -> dict[str, int]:
+    """The candidates of ``role`` (``options``) whose bindings fare alike, ``later`` being only its support: those
+    resting on one support that pass the later cells and distinctness against it, which are all that the later
+    roles check of them (the other checks and any failure name only the support). The first of each group maps to
+    the group's size, the others to 0; a candidate judged on its own is left out."""
+    differ = any(role in pair for level in later for pair in level.distinct)
+    relations = {relation for level in later for first, second, relation in level.cells if role in (first, second)}
+    groups: dict[str, list[str]] = {}
+    for obj, _ in options:
+        support = facts.support.get(obj) if obj is not None else None
+        if support is None or (differ and obj == support):
+            continue
+        if relations and relations != {"T" if support in facts.touching(obj) else "N"}:
+            continue
+        groups.setdefault(support, []).append(obj)
+    found = {}
+    for members in groups.values():
+        found.update(dict.fromkeys(members[1:], 0))
+        found[members[0]] = len(members)
+    return found
 
 
 def _judgement(action: ActionDefinition, bindings: dict[str, str], reasons: list[str],
@@ -177,8 +222,14 @@ def _options(action: ActionDefinition, level: Level, bindings: dict[str, str], f
         return derived
     if failed:
         return [(None, None)]
-    found, wanted = candidates(binding, level.cells, bindings, facts)
+    found = candidates(binding, level.cells, bindings, facts)
     if not found:
-        return [(None, f"binding: no object in the scene can be the {words(binding.role)} of {action.label}: it "
-                       "must be " + " and ".join(wanted))]
+        return [(None, _nobody(action, level, bindings))]
     return [(candidate, None) for candidate in found]
+
+
+def _nobody(action: ActionDefinition, level: Level, bindings: dict[str, str]) -> str:
+    """Why no object of the scene can fill the role tried at ``level``."""
+    binding = level.binding
+    return (f"binding: no object in the scene can be the {words(binding.role)} of {action.label}: it must be "
+            + " and ".join(wanted(binding, level.cells, bindings)))

@@ -2,6 +2,7 @@
 they count what the listed entries hold, on scenes with and without a selection and with object knowledge, and
 analyse_all hands out one main at a time."""
 
+import random
 from collections.abc import Iterator
 from itertools import groupby
 
@@ -26,6 +27,20 @@ def test_a_summary_counts_what_the_entries_list(kb, name):
         summary = summarise(kb, scene, main)
         assert summary.actions == _counted_from_entries(analyse(kb, scene, main)), main
         assert [s.action for s in summary.actions] == [a.id for a in kb.actions]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_summary_counts_what_the_entries_list_on_stacks(kb, seed):
+    # many objects on one support (counted once per support), objects on the main, a second object on nothing, and
+    # side contacts with supports: every case in which the candidates of a role fare alike or not
+    rng = random.Random(seed)
+    on = {"table": None, "shelf": None}
+    for i in range(1, 30):
+        on[f"o{i}"] = rng.choice(["table", "table", "shelf"] + [f"o{j}" for j in range(1, i)][-4:])
+    touching = {tuple(sorted(rng.sample(sorted(on), 2))) for _ in range(25)}
+    scene = build_scene(on, sorted(touching))
+    for main in sorted(on):
+        assert summarise(kb, scene, main).actions == _counted_from_entries(analyse(kb, scene, main)), main
 
 
 def test_a_summary_with_a_selection_counts_alike(kb, paper_scenes):
