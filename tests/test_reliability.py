@@ -3,6 +3,7 @@ thread-safe API, an ontology that cannot rebind the fixed roles or hide an actio
 README's promises on bad input (one line, never a traceback; the same output on every run). The cloud readers'
 side is tests/geometry/test_cloud_headers.py and tests/geometry/test_readers_fuzz.py."""
 
+import dataclasses
 import json
 import os
 import re
@@ -512,6 +513,14 @@ def test_a_scene_built_directly_without_make_scene_is_a_scene_error(kb):
         analyse(kb, Scene("direct", [table, cup, hand], frozenset({("cup", "table")})), "cup")
     scene = Scene("direct", (table, cup, hand), frozenset({("cup", "table")}))
     assert analyse(kb, scene, "cup").verdict("push") == "permitted"
+
+
+def test_a_scene_replaced_from_a_checked_one_is_checked_again(kb):
+    # make_scene's scenes skip check_scene; a copy changed by dataclasses.replace has not passed make_scene
+    scene = build_scene({"table": None, "cup": "table"})
+    assert analyse(kb, scene, "cup").verdict("push") == "permitted"
+    with pytest.raises(SceneError, match="hold every support, such as"):
+        analyse(kb, dataclasses.replace(scene, touching=frozenset()), "cup")
 
 
 def test_ctrl_c_ends_afford_with_one_line_and_exit_130(tmp_path):
