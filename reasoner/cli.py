@@ -299,10 +299,11 @@ def run_store(args) -> int:
     if args.store_command == "add":
         from .knowledge import load_knowledge_base
         from .scene import read_scene
+        from .store import observed_time
 
         scene = read_scene(args.scene)
         kb = load_knowledge_base(args.ontology)
-        observed = _observed(args.observed)
+        observed = observed_time(args.observed)
         with _scenes(args) as store:
             seen = store.add(kb, scene, observed, all_bindings=args.all_bindings)
         print(f"added scene {seen.scene!r} observed at {seen.observed} as <{seen.graph}> ({seen.triples:,} triples)")
@@ -315,19 +316,6 @@ def run_store(args) -> int:
             gone = store.remove(args.graph)
         print(f"removed scene {gone.scene!r} observed at {gone.observed} (<{gone.graph}>)")
     return 0
-
-
-def _observed(given: str | None):
-    """--observed as an aware datetime (UTC when it names no zone), or None; StoreError for no ISO 8601 time."""
-    from datetime import datetime, timezone
-
-    if given is None:
-        return None
-    try:
-        when = datetime.fromisoformat(given)
-    except ValueError:
-        raise StoreError(f"--observed: not an ISO 8601 time, such as 2026-05-01T12:00:00Z: {shown(given)!r}") from None
-    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
 
 
 def _seconds(given: str | None, default: float) -> float:

@@ -142,6 +142,18 @@ def observation_iri(scene_name: str, observed: datetime | None) -> tuple[str, st
     return f"{scene_node(scene_name)}/observed/{stamp}", stamp
 
 
+def observed_time(given: str | None) -> datetime | None:
+    """An --observed option's ISO 8601 time as an aware datetime (UTC when it names no zone), or None; StoreError
+    for no ISO 8601 time."""
+    if given is None:
+        return None
+    try:
+        when = datetime.fromisoformat(given)
+    except ValueError:
+        raise StoreError(f"--observed: not an ISO 8601 time, such as 2026-05-01T12:00:00Z: {shown(given)!r}") from None
+    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
+
+
 def time_stamp(when: datetime) -> str:
     """``when`` in UTC as ISO 8601 with a Z, microseconds only when there are some (2026-05-01T12:00:00Z)."""
     return when.astimezone(timezone.utc).isoformat().replace("+00:00", "Z")

@@ -1,16 +1,20 @@
 """``afford perceive``: segment a cloud or depth image; write the scene JSON, its clouds and a picture.
 
 ``afford perceive INPUT [--camera-pose POSE] [--labels LABELS [--label-names NAMES.json]] [--intrinsics K.json]
-[--color RGB.png] [--depth-scale S] [--out SCENE.json] [--plot FILE.png]`` writes SCENE.json in the reasoner's format
-with ``clouds`` naming SCENE.npz beside it (labelled cloud: points in the output frame, one name per object), and
-optionally a picture of the segments coloured, with the touching graph drawn over them (lines; arrows for ``on``).
-Without ``--out`` the scene JSON is printed. The output paths are checked before any work: each must be a file in an
-existing directory, and none may be an input or another output."""
+[--color RGB.png] [--depth-scale S] [--out SCENE.json] [--plot FILE.png] [--store DIR [--observed TIME]]`` writes
+SCENE.json in the reasoner's format with ``clouds`` naming SCENE.npz beside it (labelled cloud: points in the output
+frame, one name per object), and optionally a picture of the segments coloured, with the touching graph drawn over
+them (lines; arrows for ``on``). ``--store`` adds the perceived frame with its affordances to a store of scenes
+(reasoner.store, as ``afford store add`` does) as the named graph of its scene (the input's stem) observed at
+``--observed`` (default now). Without ``--out`` or ``--store`` the scene JSON is printed. The output paths, the
+store and the time are checked before any work: each path must be a file in an existing directory, and none may be
+an input or another output."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 from geometry.io.frames import read_pose
@@ -42,6 +46,12 @@ def register(subparsers) -> None:
     parser.add_argument("--out", help="scene JSON to write (not .npz: its clouds go to the .npz of the same stem)")
     parser.add_argument("--plot", help="picture of the segments and the touching graph (PNG, or the format the "
                                        "suffix names: .pdf, .svg, ...)")
+    parser.add_argument("--store", metavar="DIR", help="add the frame and its affordances to this store of scenes "
+                                                       "(afford store) as one named graph")
+    parser.add_argument("--observed", metavar="TIME", help="with --store: when the frame was observed, ISO 8601 "
+                                                           "(default: now; UTC if no zone)")
+    parser.add_argument("--ontology", help="with --store: the ontology whose affordances are recorded (default: the "
+                                           "shipped one)")
     parser.set_defaults(run=run)
 
 
@@ -56,17 +66,44 @@ def run(args: argparse.Namespace) -> int:
     params = PerceptionParams(lccp=LCCPParams(use_sanity_criterion=args.sanity == "on",
                                               min_segment_size=args.min_segment_size),
                               table=TabletopParams(min_segment_size=args.min_segment_size))
-    result, observation = perceive_file(args.input, read_pose(args.camera_pose), args.labels, args.label_names,
-                                        args.intrinsics, args.color, args.depth_scale, params)
-    if out is not None:
-        write_scene(out, result)
-        print(f"wrote {out} and {out.with_suffix('.npz')} ({len(result.ids)} objects)")
-    else:
-        print(json.dumps(scene_to_dict(result.scene), indent=2))
+    with _store(args) as (store, kb, observed):
+        result, observation = perceive_file(args.input, read_pose(args.camera_pose), args.labels, args.label_names,
+                                            args.intrinsics, args.color, args.depth_scale, params)
+        if out is not None:
+            write_scene(out, result)
+            print(f"wrote {out} and {out.with_suffix('.npz')} ({len(result.ids)} objects)")
+        elif store is None:
+            print(json.dumps(scene_to_dict(result.scene), indent=2))
+        if store is not None:
+            seen = store.add(kb, result.scene, observed)
+            print(f"added scene {seen.scene!r} observed at {seen.observed} as <{seen.graph}> ({seen.triples:,} "
+                  "triples)")
     if plot is not None:
         plot_scene(result, observation, plot)
         print(f"wrote {plot}")
     return 0
+
+
+@contextmanager
+def _store(args: argparse.Namespace):
+    """With --store: the store opened, the knowledge base read and the --observed time (None: now), before any
+    perception (a folder that is no store, a store another process holds, a bad time fail at once); else Nones.
+    StoreError for --observed or --ontology without --store."""
+    from reasoner.errors import StoreError
+
+    if args.store is None:
+        for option, value in (("--observed", args.observed), ("--ontology", args.ontology)):
+            if value is not None:
+                raise StoreError(f"{option} is for --store: give the store to add the frame to")
+        yield None, None, None
+        return
+    from reasoner.knowledge import load_knowledge_base
+    from reasoner.store import observed_time, open_store
+
+    observed = observed_time(args.observed)
+    kb = load_knowledge_base(args.ontology)
+    with open_store(args.store) as store:
+        yield store, kb, observed
 
 
 def check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:

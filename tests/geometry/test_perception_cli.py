@@ -234,3 +234,38 @@ def test_perceive_with_out_runs_with_standard_output_closed(tmp_path, frame):
     done = subprocess.run(["sh", "-c", 'exec "$0" "$@" >&-', *command], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert json.loads((tmp_path / "scene.json").read_text())["clouds"] == "scene.npz"
+
+
+def test_perceive_adds_each_frame_to_a_store_as_a_named_graph(tmp_path, frame, capsys):
+    from reasoner.errors import StoreError
+    from reasoner.store import open_store
+
+    write_depth_image(frame, tmp_path / "depth.png", tmp_path / "camera.json")
+    np.save(tmp_path / "pose.npy", frame.camera.pose)
+    common = ["perceive", str(tmp_path / "depth.png"), "--intrinsics", str(tmp_path / "camera.json"),
+              "--camera-pose", str(tmp_path / "pose.npy"), "--store", str(tmp_path / "store")]
+    for when in ("2026-05-01T12:00:00Z", "2026-05-01T12:00:01Z"):
+        args = _parse(common + ["--observed", when])
+        assert args.run(args) == 0
+        assert "added scene 'depth' observed at " + when in capsys.readouterr().out  # no scene JSON printed
+    args = _parse(common + ["--observed", "2026-05-01T12:00:00Z"])
+    with pytest.raises(StoreError, match="already"):
+        args.run(args)
+    with open_store(tmp_path / "store") as store:
+        seen = store.observations()
+        ids = store.query("PREFIX aff: <https://w3id.org/manipulation-affordances/ontology#> "
+                          "SELECT DISTINCT ?g ?id WHERE { GRAPH ?g { ?o a aff:SceneObject ; aff:objectId ?id } }",
+                          form="csv")
+    assert [(o.scene, o.observed) for o in seen] == [("depth", "2026-05-01T12:00:00Z"),
+                                                     ("depth", "2026-05-01T12:00:01Z")]
+    rows = ids.splitlines()[1:]
+    assert sorted(row.split(",")[1] for row in rows) == sorted(["segment_1", "segment_2", "table"] * 2)
+    assert {row.split(",")[0] for row in rows} == {o.graph for o in seen}
+
+
+def test_observed_without_a_store_is_refused_before_any_work(tmp_path):
+    from reasoner.errors import StoreError
+
+    args = _parse(["perceive", str(tmp_path / "missing.png"), "--observed", "2026-05-01T12:00:00Z"])
+    with pytest.raises(StoreError, match="--observed is for --store"):
+        args.run(args)
