@@ -13,7 +13,8 @@
 2. ``analyse_all`` on 1,000 objects, summarised (target: under 2 s). Baseline: every binding listed (``analyse``),
    measured on some mains and scaled to all of them.
 3. One main's topology among 300 objects that all touch each other (target: under 5 ms), the scene's facts read
-   before (its triples indexed, its objects and supports). Baseline: queries/topology.rq on Oxigraph with ?main bound, the graph loaded before.
+   before (its triples indexed, its objects and supports). Baseline: queries/topology.rq on Oxigraph with ?main
+   bound, the graph loaded before.
 4. The cost of a warm call before the rules run (the arguments and the selection checked, the scene's facts and
    object knowledge found in their caches) on a scene of 10,000 objects against one of 10 (target: no growth with
    the scene). Baseline: hashing the scene's value, which every call paid before (the caches are keyed by the
@@ -58,7 +59,8 @@ def sparql_rule(action) -> str:
     created = {level.binding.role for level in levels if level.binding.kind == "created_by_action"}
     neighbour = ("?main aff:touches ?n . FILTER(?n != ?main_rests_on && ?n != ?main) "
                  "FILTER NOT EXISTS { ?n a aff:Hand }")
-    lines = [f"VALUES ?main {{ <{MAIN_IRI}> }}", "?main aff:restsOn ?main_rests_on ."]  # a main that rests on nothing has no topology
+    # a main that rests on nothing has no topology
+    lines = [f"VALUES ?main {{ <{MAIN_IRI}> }}", "?main aff:restsOn ?main_rests_on ."]
     if 1 not in action.topologies:
         lines.append(f"FILTER EXISTS {{ {neighbour} }}")
     if 2 not in action.topologies:
