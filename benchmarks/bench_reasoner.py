@@ -5,9 +5,9 @@
 1. ``afford analyze`` on a paper scene as a fresh process (target: under 1 s), baseline: the same with the
    knowledge-base cache disabled (the ontology parsed and queried afresh).
 2. Warm, in one process: one main object of a paper scene (target: under 10 ms), baseline: the same call with
-   the scene's facts re-read by SPARQL every time.
+   the scene's facts re-read every time.
 3. Every object of a generated 200-object scene as main (target: under 2 s, facts included), baseline: the
-   same with the scene's SPARQL run once per main object (measured on 20 mains, scaled).
+   same with the scene's facts read once per main object (measured on 20 mains, scaled).
 4. The support-cycle check of a 3,000-object tower (target: under 0.1 s; a search from every object, as
    networkx's find_cycle did, took 19 s for 2,000), baseline: a walk up the supports from every object.
 """
@@ -29,7 +29,8 @@ sys.path.insert(0, str(ROOT))
 from reasoner.analysis import analyse, scene_facts  # noqa: E402
 from reasoner.facts import read_facts  # noqa: E402
 from reasoner.knowledge import load_knowledge_base  # noqa: E402
-from reasoner.scene import SceneObject, make_scene, read_scene, scene_to_graph  # noqa: E402
+from reasoner.query_plans import PLAN_TERMS  # noqa: E402
+from reasoner.scene import SceneObject, make_scene, read_scene, scene_statements  # noqa: E402
 
 
 def generated_scene(n: int = 200, seed: int = 0):
@@ -64,7 +65,7 @@ def cold_process(cache: bool, runs: int = 5) -> float:
 
 def warm_one_main(kb, scene, runs: int = 300, uncached: bool = False) -> float:
     """Mean time of analysing the apple of ``scene`` (seconds), its scene facts cached or, if ``uncached``,
-    re-derived by SPARQL on every call."""
+    re-read on every call."""
     analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate")
     start = time.perf_counter()
     for _ in range(runs):
@@ -125,8 +126,8 @@ def main() -> None:
     report(f"3. all {mains} mains of a {mains}-object scene ({entries} verdicts)", seconds, 2.0,
            baseline * mains / sample)
     start = time.perf_counter()
-    read_facts(scene_to_graph(big), big.name)
-    print(f"   of which the scene queries (SPARQL, once): {time.perf_counter() - start:.3f} s")
+    read_facts(scene_statements(big, PLAN_TERMS), big.name)
+    print(f"   of which the scene's objects and supports (query plans, once): {time.perf_counter() - start:.3f} s")
     report("4. support-cycle check of a 3,000-object tower", min(tower_check() for _ in range(5)), 0.1,
            tower_check(naive=True))
 

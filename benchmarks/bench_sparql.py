@@ -9,9 +9,10 @@ queries on both engines.
    process's peak memory, for the compact graph in Oxigraph (the default) and, as the baseline, for the graph of
    every binding in rdflib's store and engine (``afford sparql`` before issue 11; ended after ``--limit`` seconds,
    by default only for the sizes it finishes in minutes).
-2. The rule queries that read a new scene's facts (``scene_objects``, ``touching``, ``topology``: the scene graph
-   built and queried, as ``reasoner.facts.read_facts`` does) on rdflib and on Oxigraph, for a paper scene, a
-   200-object scene and 100 objects that all touch: the engine kept for them is the faster.
+2. The rule queries that read a new scene's facts (``scene_objects``, ``touching``, ``topology``, for every object):
+   the scene graph built and queried on rdflib and on Oxigraph, and the queries compiled into plans over the scene's
+   triples as ``reasoner.facts.read_facts`` reads them (touching and topology asked for each object), for a paper
+   scene, a 200-object scene and 100 objects that all touch.
 """
 
 from __future__ import annotations
@@ -28,9 +29,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from reasoner import queries  # noqa: E402
 from reasoner.engine import new_graph  # noqa: E402
 from reasoner.facts import read_facts  # noqa: E402
-from reasoner.scene import SceneObject, make_scene, read_scene, scene_to_graph  # noqa: E402
+from reasoner.query_plans import PLAN_TERMS  # noqa: E402
+from reasoner.scene import SceneObject, make_scene, read_scene, scene_statements, scene_to_graph  # noqa: E402
 
 QUERIES = sorted((ROOT / "queries/examples").glob("*.rq"))
 
@@ -105,9 +108,19 @@ def sparql_section(sizes: list[int], baseline_sizes: list[int], limit: float) ->
             print(line, flush=True)
 
 
-def facts_on_oxigraph(scene) -> None:
-    """The scene's facts read as read_facts reads them, the queries run by Oxigraph (through oxrdflib)."""
-    read_facts(new_graph(scene_to_graph(scene), "oxigraph"), scene.name)
+def facts_by_sparql(scene, engine: str) -> None:
+    """The scene's facts, every object's, read by the scene queries on ``engine`` (the scene graph built first)."""
+    graph = new_graph(scene_to_graph(scene), engine)
+    for name in ("scene_objects", "touching", "topology"):
+        queries.run(name, graph)
+
+
+def facts_by_plans(scene) -> None:
+    """The same facts read by the compiled plans (reasoner.facts), touching and topology asked for every object."""
+    facts = read_facts(scene_statements(scene, PLAN_TERMS), scene.name)
+    for obj in facts.objects:
+        facts.touching(obj)
+        facts.subgraphs(obj)
 
 
 def timed(work, runs: int) -> float:
@@ -127,14 +140,16 @@ def touching_scene(n: int):
 def rules_section() -> None:
     from bench_reasoner import generated_scene
 
-    print("\n2. the rule queries of a new scene (scene graph built, scene_objects + touching + topology; ms)")
-    print(f"{'scene':<28} {'rdflib':>9} {'oxigraph':>9} {'ratio':>6}")
+    print("\n2. the rule queries of a new scene (scene_objects + touching + topology, every object's; ms)")
+    print(f"{'scene':<28} {'rdflib':>9} {'oxigraph':>9} {'plans':>9} {'rdflib/plans':>12}")
     for name, scene, runs in (("paper scene 2", read_scene(ROOT / "scenes/scene2.json"), 50),
                               ("200 objects", generated_scene(200), 5), ("100 objects all touching",
                                                                           touching_scene(100), 1)):
-        mine = timed(lambda: read_facts(scene_to_graph(scene), scene.name), runs)
-        theirs = timed(lambda: facts_on_oxigraph(scene), runs)
-        print(f"{name:<28} {mine * 1000:>9.1f} {theirs * 1000:>9.1f} {mine / theirs:>6.1f}", flush=True)
+        rdflib = timed(lambda: facts_by_sparql(scene, "rdflib"), runs)
+        oxigraph = timed(lambda: facts_by_sparql(scene, "oxigraph"), runs)
+        plans = timed(lambda: facts_by_plans(scene), runs)
+        print(f"{name:<28} {rdflib * 1000:>9.1f} {oxigraph * 1000:>9.1f} {plans * 1000:>9.1f} {rdflib / plans:>12.1f}",
+              flush=True)
 
 
 def main() -> None:
