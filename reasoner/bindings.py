@@ -108,6 +108,8 @@ def _pool(binding: RoleBinding, cells, bindings: dict[str, str],
     if binding.kind == "resting_on":
         start = bindings.get(binding.relative_to)
         pool = frozenset(facts.resting_on.get(start, ())) if start is not None else frozenset()
+        if not pool:  # nothing rests on it: no neighbourhood to read
+            return pool, [], []
     else:
         pool = facts.members
     touch, apart = [], []

@@ -107,7 +107,8 @@ def _descend(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     topology = topology_failures(action.label, action.topologies, main, facts.support.get(main),
                                  facts.subgraphs(main))
     collapse = collapse and not (action.knowledge and knowledge is not None)
-    supported = [collapse and level.tried and 0 < len(levels) - 1 - index == sum(
+    # per level: whether its role is tried and every later role is its support (support_of, relative to it)
+    supported = [collapse and level.tried and index < last and all(
         later.binding.kind == "support_of" and later.binding.relative_to == level.binding.role
         for later in levels[index + 1:]) for index, level in enumerate(levels)]
     bindings: dict[str, str] = {}  # the roles bound so far (an unbound role is absent)
