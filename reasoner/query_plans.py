@@ -252,7 +252,7 @@ def _slot(term):
 
 
 def _join_node(node) -> Plan:
-    """A join: the solutions of its second part extending each of the first's; a VALUES block is taken first, so
+    """A join: the solutions of its second part extending each of the first ones; a values block is taken first, so
     that the patterns beside it are looked up with its values bound (a join's solutions are the same either way)."""
     first, second = _pattern(node.p1), _pattern(node.p2)
     if node.p2.name == "ToMultiSet" and node.p1.name != "ToMultiSet":
