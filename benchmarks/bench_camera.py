@@ -27,6 +27,7 @@ import argparse
 import statistics
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pyoxigraph as ox
@@ -112,22 +113,33 @@ def frames(objects, touching, count: int) -> list:
     return [(f"frame {i}", objects, touching) for i in range(count)]
 
 
-def timed(function, items) -> tuple[float, object]:
-    """The median seconds of ``function`` over ``items``, and its last result."""
+@dataclass(frozen=True)
+class Timing:
+    """Seconds over several runs: the median, and the best (the least touched by other jobs on the machine)."""
+
+    median: float
+    best: float
+
+
+def timed(function, items) -> tuple[Timing, object]:
+    """The times of ``function`` over ``items``, and its last result."""
     times, result = [], None
     for item in items:
         start = time.perf_counter()
         result = function(item)
         times.append(time.perf_counter() - start)
-    return statistics.median(times), result
+    return Timing(statistics.median(times), min(times)), result
 
 
-def report(name: str, seconds: float, target: float | None, baseline: float, what: str) -> None:
-    scale, unit = (1e6, "µs") if seconds < 1e-4 else (1e3, "ms") if seconds < 0.5 else (1.0, "s")
+def report(name: str, this: Timing, target: float | None, baseline: Timing, what: str) -> None:
+    """One figure, its median against its target, beside the baseline's (best times in parentheses)."""
+    scale, unit = (1e6, "µs") if this.median < 1e-4 else (1e3, "ms") if this.median < 0.5 else (1.0, "s")
+    shown = [f"{t.median * scale:,.2f}" + (f" (best {t.best * scale:,.2f})" if t.best != t.median else "")
+             for t in (this, baseline)]
     goal = "" if target is None else \
-        f" (target {target * scale:g} {unit}: {'met' if seconds < target else 'NOT met'})"
-    print(f"{name}: {seconds * scale:.2f} {unit}{goal}; baseline ({what}) {baseline * scale:,.2f} {unit}, "
-          f"ratio baseline/this = {baseline / seconds:.1f}")
+        f" (target {target * scale:g} {unit}: {'met' if this.median < target else 'NOT met'})"
+    print(f"{name}: {shown[0]} {unit}{goal}; baseline ({what}) {shown[1]} {unit}, "
+          f"ratio baseline/this = {baseline.median / this.median:.1f}")
 
 
 def new_scene_figures(kb, count: int) -> None:
@@ -151,7 +163,7 @@ def new_scene_figures(kb, count: int) -> None:
                f"{sum(entry.bindings for entry in summary.actions)} bindings)", seconds, target, baseline,
                "SPARQL rules on Oxigraph")
         print(f"   the same with every binding listed (analyse, {len(analysis.actions)} entries): "
-              f"{listed * 1e3:.2f} ms")
+              f"{listed.median * 1e3:.2f} ms (best {listed.best * 1e3:.2f})")
 
 
 def analyse_all_figure(kb) -> None:
@@ -159,13 +171,14 @@ def analyse_all_figure(kb) -> None:
     start = time.perf_counter()
     summaries = list(analyse_all(kb, scene, summarised=True))
     seconds = time.perf_counter() - start
-    sample = 20
+    sample = 20  # listing every binding takes some 0.1 s a main: measured on 20, scaled to all
     start = time.perf_counter()
     for index, _ in zip(range(sample), analyse_all(kb, scene)):
         pass
     baseline = (time.perf_counter() - start) * len(summaries) / sample
     report(f"2. analyse_all, 1,000 objects, summarised ({sum(s.bindings for a in summaries for s in a.actions):,} "
-           "bindings)", seconds, 2.0, baseline, f"every binding listed, {sample} mains scaled")
+           "bindings)", Timing(seconds, seconds), 2.0, Timing(baseline, baseline),
+           f"every binding listed, {sample} mains scaled")
 
 
 def mutual_scene(n: int = 300):
@@ -191,7 +204,7 @@ def topology_figure() -> None:
 
 
 def per_call_figure(kb) -> None:
-    def warm(scene) -> float:
+    def warm(scene) -> Timing:
         selection = (MAIN, "object_2", "object_3")
         analyse(kb, scene, *selection)
         return timed(lambda _: _prepared(kb, scene, *selection, False), range(2000))[0]
@@ -200,7 +213,8 @@ def per_call_figure(kb) -> None:
     seconds = warm(large)
     value = (large.name, large.objects, large.touching, large.comment, large.clouds)
     hashing = timed(lambda _: hash(value), range(50))[0]
-    report(f"4. the cost of a warm call before the rules, 10,000 objects (10 objects: {warm(small) * 1e6:.1f} µs)",
+    report(f"4. the cost of a warm call before the rules, 10,000 objects (10 objects: {warm(small).median * 1e6:.1f} "
+           "µs)",
            seconds, None, hashing, "hashing the scene's value, as every call did before")
 
 
