@@ -16,6 +16,7 @@ test: setup
 
 bench: setup
 	.venv/bin/python benchmarks/bench_reasoner.py
+	.venv/bin/python benchmarks/bench_camera.py
 	.venv/bin/python benchmarks/bench_sparql.py
 	.venv/bin/python benchmarks/bench_store.py --scenes 200
 	.venv/bin/python benchmarks/bench_directions.py
