@@ -105,6 +105,7 @@ def oxigraph_decisions(rules: dict, scene, main: str) -> dict[str, tuple[str, in
 
 
 def ours(summary) -> dict[str, tuple[str, int]]:
+    """The reasoner's decisions in the baseline's form: per action its verdict and its number of permitted bindings."""
     return {entry.action: (entry.verdict, entry.permitted) for entry in summary.actions}
 
 
