@@ -22,7 +22,7 @@ from .engine import OXIGRAPH_TERMS, RDFLIB_TERMS, Terms, new_graph
 from .knowledge import KnowledgeBase
 from .object_knowledge import has_knowledge, knowledge_graph
 from .results import ActionVerdict, summary_verdict
-from .scene import Scene, scene_namespace, scene_node, scene_to_graph
+from .scene import Scene, scene_namespace, scene_node, scene_statements
 from .vocabulary import AFF, FIXED_KINDS, PERMITTED
 
 #: The roles every binding of an affordance gives the same object (the fixed roles): no binding asserts them.
@@ -151,10 +151,10 @@ def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_binding
     arguments checked and the scene analysed first)."""
     check_arguments(kb, scene)
     analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
-    scene_graph = scene_to_graph(scene)
+    scene_part = scene_statements(scene, terms)
     if has_knowledge(scene):
-        scene_graph = chain(scene_graph, knowledge_graph(kb, scene, blank_prefix))
-    scene_part = (tuple(terms.convert(term) for term in triple) for triple in scene_graph)
+        knowledge = knowledge_graph(kb, scene, blank_prefix)
+        scene_part = chain(scene_part, (tuple(terms.convert(term) for term in triple) for triple in knowledge))
     return chain(scene_part, affordance_triples(kb, scene, analyses, all_bindings, terms))
 
 

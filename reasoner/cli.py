@@ -317,10 +317,11 @@ def run_store(args) -> int:
     """afford store add | list | remove: record scenes in a store, list them, remove one."""
     if args.store_command == "add":
         from .knowledge import load_knowledge_base
+        from .store import observed_time
 
         scene = _read_scene(args.scene, args.knowledge)
         kb = load_knowledge_base(args.ontology)
-        observed = _observed(args.observed)
+        observed = observed_time(args.observed)
         with _scenes(args) as store:
             seen = store.add(kb, scene, observed, all_bindings=args.all_bindings)
         print(f"added scene {seen.scene!r} observed at {seen.observed} as <{seen.graph}> ({seen.triples:,} triples)")
@@ -333,19 +334,6 @@ def run_store(args) -> int:
             gone = store.remove(args.graph)
         print(f"removed scene {gone.scene!r} observed at {gone.observed} (<{gone.graph}>)")
     return 0
-
-
-def _observed(given: str | None):
-    """--observed as an aware datetime (UTC when it names no zone), or None; StoreError for no ISO 8601 time."""
-    from datetime import datetime, timezone
-
-    if given is None:
-        return None
-    try:
-        when = datetime.fromisoformat(given)
-    except ValueError:
-        raise StoreError(f"--observed: not an ISO 8601 time, such as 2026-05-01T12:00:00Z: {shown(given)!r}") from None
-    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
 
 
 def _seconds(given: str | None, default: float) -> float:
