@@ -32,7 +32,6 @@ All clouds, the table plane and ``up`` (the unit vector against gravity) are in 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import combinations
 from typing import Mapping
 
 import numpy as np
@@ -88,12 +87,14 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
     heights = {name: np.asarray(clouds[name], dtype=float) @ up for name in objects}
     touching: set[tuple[str, str]] = set()
     boxes = {name: box_corners(np.asarray(clouds[name], dtype=float)) for name in objects}
-    for a, b in combinations(objects, 2):
+    for a, b in _near_pairs(objects, boxes, touch):
         if _clouds_touch(clouds[a], clouds[b], touch, boxes[a], boxes[b]):
             touching.add(tuple(sorted((a, b))))
     basis = _horizontal_basis(up)
     flat = {name: np.asarray(clouds[name], dtype=float) @ basis for name in objects}
-    footprints = {name: (flat[name].min(axis=0), flat[name].max(axis=0)) for name in objects}
+    footprints = (np.array([flat[name].min(axis=0) for name in objects]).reshape(-1, 2),
+                  np.array([flat[name].max(axis=0) for name in objects]).reshape(-1, 2),
+                  np.array([heights[name].min() for name in objects]))
     elevation = None
     if plane is not None:
         elevation = {name: _along_gravity(clouds[name], plane, up) for name in objects}
@@ -137,25 +138,25 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
 
 def _below(name: str, objects: list[str], flat: Mapping[str, np.ndarray], heights: Mapping[str, np.ndarray],
            elevation: Mapping[str, np.ndarray] | None, reach: float, band: float,
-           raised: float, footprints: Mapping[str, tuple]) -> tuple[str, float] | None:
+           raised: float, footprints: tuple) -> tuple[str, float] | None:
     """The object that lies below the low band of ``name`` and that object's top there, or None (see the module
-    docstring); ``flat`` holds the points across gravity (``footprints``: their bounding boxes), ``heights`` along
-    up, ``elevation`` (None: no table) the heights above the table plane along gravity."""
+    docstring); ``flat`` holds the points across gravity, ``heights`` along up, ``elevation`` (None: no table) the
+    heights above the table plane along gravity; ``footprints``: per object of ``objects``, the low and high corners
+    of its points across gravity and its lowest height."""
     height = heights[name]
     lowest = height.min()
     spots = flat[name][height <= lowest + band]
-    spots_low, spots_high = spots.min(axis=0), spots.max(axis=0)
+    # Only the objects some point of which is low enough and within reach of the band across gravity, found at once.
+    near_low, near_high, bottoms = footprints
+    candidate = ((near_low <= spots.max(axis=0) + reach) & (near_high >= spots.min(axis=0) - reach)).all(axis=1)
+    candidate &= bottoms <= lowest + reach
     tree = None
     found: list[tuple[float, str]] = []
-    for other in objects:
+    for index in np.flatnonzero(candidate):
+        other = objects[index]
         if other == name:
             continue
-        other_low, other_high = footprints[other]
-        if (other_low > spots_high + reach).any() or (other_high < spots_low - reach).any():
-            continue  # no point of it comes within reach of the band across gravity
         low = heights[other] <= lowest + reach
-        if not low.any():
-            continue
         tree = kd_tree(spots) if tree is None else tree
         gap, _ = tree.query(flat[other][low], k=1, distance_upper_bound=reach)
         near = np.isfinite(gap)
@@ -169,6 +170,19 @@ def _below(name: str, objects: list[str], flat: Mapping[str, np.ndarray], height
         return None
     top, other = max(found)
     return other, top
+
+
+def _near_pairs(objects: list[str], boxes: Mapping[str, tuple], distance: float) -> list[tuple[str, str]]:
+    """The pairs of ``objects`` (in the order of itertools.combinations) whose bounding boxes, grown by
+    ``distance``, overlap: all at once, so that the pairs far apart cost no Python step each."""
+    if len(objects) < 2:
+        return []
+    low = np.array([boxes[name][0] for name in objects])
+    high = np.array([boxes[name][1] for name in objects])
+    first, second = np.triu_indices(len(objects), k=1)  # the order of combinations(objects, 2)
+    overlap = ((np.maximum(low[first], low[second]) - distance
+                <= np.minimum(high[first], high[second]) + distance).all(axis=1))
+    return [(objects[i], objects[j]) for i, j in zip(first[overlap], second[overlap])]
 
 
 def _clouds_touch(a: np.ndarray, b: np.ndarray, distance: float, box_a: tuple, box_b: tuple) -> bool:
