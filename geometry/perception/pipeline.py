@@ -119,15 +119,24 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     segment, camera_plane = _segment(points, colors, params, timings)
 
     start = time.perf_counter()
-    groups = _objects(points, segment, params.min_object_points)
+    groups = object_groups(points, segment, params.min_object_points)
+    out_points = points if pose is None else points @ pose[:3, :3].T + pose[:3, 3]
+    plane = camera_plane if pose is None else camera_plane.transformed(pose)
+    up = np.asarray(plane.normal) if up is None else up
+    return scene_of_groups(out_points, groups, labels, label_names, plane, up, name, params, timings, start)
+
+
+def scene_of_groups(points: np.ndarray, groups: list[np.ndarray], labels: np.ndarray | None,
+                    label_names: Mapping[int, str] | None, plane: Plane, up: np.ndarray, name: str,
+                    params: PerceptionParams, timings: dict[str, float], start: float) -> Perception:
+    """The Perception of ``points`` (N, 3, output frame) grouped into the table and the objects (``groups``: point
+    masks, table first, as ``object_groups`` gives them): names from the label source, clouds, touching and support
+    along ``up`` over ``plane`` (both in the output frame); ``start`` is when the grouping began (perf_counter)."""
     ids, object_labels = object_names(groups, labels, label_names)
     point_labels = np.full(len(points), -1)
     for index, mask in enumerate(groups):
         point_labels[mask] = index
-    out_points = points if pose is None else points @ pose[:3, :3].T + pose[:3, 3]
-    clouds = {ids[i]: out_points[mask] for i, mask in enumerate(groups)}
-    plane = camera_plane if pose is None else camera_plane.transformed(pose)
-    up = np.asarray(plane.normal) if up is None else up
+    clouds = {ids[i]: points[mask] for i, mask in enumerate(groups)}
     timings["objects"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -169,7 +178,7 @@ def _segment(points: np.ndarray, colors: np.ndarray | None, params: PerceptionPa
     return np.append(object_of_voxel, -1)[sv.voxel_of_point], camera_plane
 
 
-def _objects(points: np.ndarray, segment: np.ndarray, min_points: int) -> list[np.ndarray]:
+def object_groups(points: np.ndarray, segment: np.ndarray, min_points: int) -> list[np.ndarray]:
     """The point masks of the table (first) and of each segment of at least ``min_points`` points, left to right
     in the image (by the direction's x/z in the camera frame, then y/z)."""
     counts = np.bincount(segment[segment >= 0], minlength=int(segment.max()) + 1)
