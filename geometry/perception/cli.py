@@ -5,7 +5,12 @@
 with ``clouds`` naming SCENE.npz beside it (labelled cloud: points in the output frame, one name per object), and
 optionally a picture of the segments coloured, with the touching graph drawn over them (lines; arrows for ``on``).
 Without ``--out`` the scene JSON is printed. The output paths are checked before any work: each must be a file in an
-existing directory, and none may be an input or another output."""
+existing directory, and none may be an input or another output.
+
+Several INPUTs are several views of one table (``geometry.perception.fusion``), fused into one scene graph in the
+world frame: each needs its ``--camera-pose``, given once per INPUT in the same order; ``--labels``,
+``--label-names`` and ``--color`` are given for none of them or once per INPUT, ``--intrinsics`` once for all or
+once per INPUT. The picture shows the fused objects as the first view sees them."""
 
 from __future__ import annotations
 
@@ -23,16 +28,18 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "perceive", help="segment a point cloud or depth image into a scene (LCCP, touching and support)",
         description="Segment a PLY/PCD cloud, a labelled .npz or a depth image with LCCP and write the scene graph.")
-    parser.add_argument("input", help="a .ply or .pcd cloud, a labelled .npz, or a depth image (.png, 16 bit)")
-    parser.add_argument("--camera-pose", help="camera-to-world 4 x 4 matrix, row-major: 16 numbers, or a .npy/.txt "
-                                              "file of 16 numbers in any shape (4 x 4, 1 x 16 ...); cloud files are "
-                                              "then in the world frame, and so is the output")
-    parser.add_argument("--labels", help="label source: a labelled .npz, an .npy or a label image (one integer "
-                                         "per point or pixel, negative for unknown)")
-    parser.add_argument("--label-names", help="JSON mapping from label to name, e.g. {\"3\": \"cup\"}")
-    parser.add_argument("--intrinsics", help="open3d's pinhole intrinsic JSON for a depth image "
-                                             "(default: PrimeSense 640 x 480)")
-    parser.add_argument("--color", help="colour image matching the depth image")
+    parser.add_argument("input", nargs="+", help="a .ply or .pcd cloud, a labelled .npz, or a depth image (.png, 16 "
+                                                 "bit); several: views of one table, fused into one scene graph")
+    parser.add_argument("--camera-pose", action="append", help="camera-to-world 4 x 4 matrix, row-major: 16 numbers, "
+                        "or a .npy/.txt file of 16 numbers in any shape (4 x 4, 1 x 16 ...); cloud files are then in "
+                        "the world frame, and so is the output; once per INPUT when there are several")
+    parser.add_argument("--labels", action="append", help="label source: a labelled .npz, an .npy or a label image "
+                                                          "(one integer per point or pixel, negative for unknown)")
+    parser.add_argument("--label-names", action="append", help="JSON mapping from label to name, e.g. "
+                                                               "{\"3\": \"cup\"}")
+    parser.add_argument("--intrinsics", action="append", help="open3d's pinhole intrinsic JSON for a depth image "
+                                                              "(default: PrimeSense 640 x 480)")
+    parser.add_argument("--color", action="append", help="colour image matching the depth image")
     parser.add_argument("--depth-scale", type=float, default=1000.0, help="depth units per metre (default 1000)")
     parser.add_argument("--sanity", choices=("on", "off"), default="on",
                         help="LCCP's sanity criterion (default on; PCL's class default is off)")
@@ -52,12 +59,25 @@ def run(args: argparse.Namespace) -> int:
     from geometry.perception.plot import plot_scene
     from geometry.perception.tabletop import TabletopParams
 
+    per_frame = per_frame_options(args)
     out, plot = check_outputs(args)
     params = PerceptionParams(lccp=LCCPParams(use_sanity_criterion=args.sanity == "on",
                                               min_segment_size=args.min_segment_size),
                               table=TabletopParams(min_segment_size=args.min_segment_size))
-    result, observation = perceive_file(args.input, read_pose(args.camera_pose), args.labels, args.label_names,
-                                        args.intrinsics, args.color, args.depth_scale, params)
+    poses = [read_pose(text) for text in per_frame["camera_pose"]]
+    if len(args.input) == 1:
+        result, observation = perceive_file(args.input[0], poses[0], *(per_frame[option][0] for option in
+                                            ("labels", "label_names", "intrinsics", "color")), args.depth_scale, params)
+    else:
+        from geometry.io.frames import read_observation
+        from geometry.perception.fusion import perceive_files
+
+        fusion = perceive_files(args.input, poses, per_frame["labels"], per_frame["label_names"],
+                                per_frame["intrinsics"], per_frame["color"], args.depth_scale, params,
+                                name=Path(args.input[0]).stem)
+        result = fusion.in_view(0)  # the fused scene, and the first frame's points labelled for the picture
+        observation = None if plot is None else read_observation(args.input[0], poses[0], per_frame["intrinsics"][0],
+                                                                 depth_scale=args.depth_scale)
     if out is not None:
         write_scene(out, result)
         print(f"wrote {out} and {out.with_suffix('.npz')} ({len(result.ids)} objects)")
@@ -67,6 +87,29 @@ def run(args: argparse.Namespace) -> int:
         plot_scene(result, observation, plot)
         print(f"wrote {plot}")
     return 0
+
+
+def per_frame_options(args: argparse.Namespace) -> dict[str, list]:
+    """The options given per INPUT (``camera_pose``, ``labels``, ``label_names``, ``intrinsics``, ``color``), each a
+    list with one entry (None: not given) per INPUT; CloudError unless each is given as often as the usage says
+    (module docstring)."""
+    from reasoner.errors import CloudError
+
+    count = len(args.input)
+    lists = {}
+    for option in ("camera_pose", "labels", "label_names", "intrinsics", "color"):
+        given = getattr(args, option) or []
+        flag = "--" + option.replace("_", "-")
+        if count > 1 and option == "camera_pose" and len(given) != count:
+            raise CloudError(f"{flag}: several frames need one camera pose each, in their order ({count} frames, "
+                             f"{len(given)} poses)")
+        if option == "intrinsics" and len(given) == 1:
+            given = given * count
+        if len(given) not in (0, count):
+            times = "once" if count == 1 else f"once per INPUT ({count} times) or not at all"
+            raise CloudError(f"{flag}: given {len(given)} times; give it {times}")
+        lists[option] = given or [None] * count
+    return lists
 
 
 def check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
@@ -84,7 +127,8 @@ def check_outputs(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
         outputs += [("--out", out), ("the clouds of --out", output_file(out.with_suffix(".npz"), "--out"))]
     if args.plot is not None:
         outputs.append(("--plot", check_plot_path(args.plot)))
-    given = (args.input, args.camera_pose, args.labels, args.label_names, args.intrinsics, args.color)
+    given = [*args.input] + [name for option in ("camera_pose", "labels", "label_names", "intrinsics", "color")
+                             for name in getattr(args, option) or []]
     taken = {Path(name).resolve(): f"the input {name}" for name in given if name}
     for option, path in outputs:
         if path.resolve() in taken:
