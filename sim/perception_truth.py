@@ -109,29 +109,47 @@ def graph_failures(true_touching, perceived_touching, true_support: Mapping[str,
 def score_frame(name: str, truth: dict, frame, perception) -> FrameScore:
     """Score ``perception`` (geometry.perception.pipeline.Perception of ``frame``, a sim.camera.Frame perceived
     with its labels) against ``truth`` (the reasoner's scene dict of the settled world, sim.world.contact_graph)."""
+    return _score(name, truth, _world_points(frame), frame.labels.reshape(-1), frame.names, perception.point_labels,
+                  perception.ids, perception.scene, sum(perception.timings.values()))
+
+
+def score_views(name: str, truth: dict, frames, fusion) -> FrameScore:
+    """Score ``fusion`` (geometry.perception.fusion.Fusion of ``frames``, sim.camera.Frame values of one world, each
+    perceived with its labels) against ``truth``: the IoU and the merges and splits over the pixels of all frames."""
+    return _score(name, truth, np.concatenate([_world_points(frame) for frame in frames]),
+                  np.concatenate([frame.labels.reshape(-1) for frame in frames]), frames[0].names,
+                  np.concatenate(fusion.point_labels), fusion.ids, fusion.scene, sum(fusion.timings.values()))
+
+
+def _score(name: str, truth: dict, points: np.ndarray, true_labels: np.ndarray, true_names: tuple[str, ...],
+           point_labels: np.ndarray, ids: tuple[str, ...], scene, seconds: float) -> FrameScore:
+    """The FrameScore of the perceived ``scene`` whose objects ``ids`` hold the world ``points`` by
+    ``point_labels``, against ``truth`` and the points' ``true_labels`` (index into ``true_names``)."""
     from reasoner.scene import scene_from_dict
 
     true_scene = scene_from_dict(truth)
     true_support = {obj.id: obj.on for obj in true_scene.objects if obj.on is not None}
-    perceived_support = {obj.id: obj.on for obj in perception.scene.objects if obj.on is not None}
-    true_labels = frame.labels.reshape(-1)
-    points = _world_points(frame)
-    iou = object_ious(points, true_labels, frame.names, perception.point_labels, perception.ids)
-    failures = part_failures(true_labels, frame.names, perception.point_labels, perception.ids)
+    perceived_support = {obj.id: obj.on for obj in scene.objects if obj.on is not None}
+    iou = object_ious(points, true_labels, true_names, point_labels, ids)
+    failures = part_failures(true_labels, true_names, point_labels, ids)
     failures += [("missed", obj) for obj, value in sorted(iou.items()) if value < GOOD_IOU
                  and not any(obj in what for _, what in failures)]
-    failures += graph_failures(true_scene.touching, perception.scene.touching, true_support, perceived_support)
-    return FrameScore(name, iou, true_scene.touching, perception.scene.touching, true_support, perceived_support,
-                      tuple(failures), sum(perception.timings.values()))
+    failures += graph_failures(true_scene.touching, scene.touching, true_support, perceived_support)
+    return FrameScore(name, iou, true_scene.touching, scene.touching, true_support, perceived_support,
+                      tuple(failures), seconds)
+
+
+def camera_points(frame) -> np.ndarray:
+    """The frame's pixels as camera-frame points (H * W, 3, metres, row-major), NaN where nothing is measured."""
+    kinect, depth = frame.kinect, frame.depth
+    v, u = np.mgrid[0:kinect.height, 0:kinect.width]
+    z = np.where(depth > 0, depth, np.nan)
+    return np.stack([(u - kinect.cx) / kinect.fx * z, (v - kinect.cy) / kinect.fy * z, z], -1).reshape(-1, 3)
 
 
 def _world_points(frame) -> np.ndarray:
     """The frame's pixels as world points (H * W, 3, metres), NaN where nothing is measured."""
-    kinect, depth = frame.kinect, frame.depth
-    v, u = np.mgrid[0:kinect.height, 0:kinect.width]
-    z = np.where(depth > 0, depth, np.nan)
-    camera = np.stack([(u - kinect.cx) / kinect.fx * z, (v - kinect.cy) / kinect.fy * z, z], -1).reshape(-1, 3)
-    return camera @ frame.pose[:3, :3].T + frame.pose[:3, 3]
+    return camera_points(frame) @ frame.pose[:3, :3].T + frame.pose[:3, 3]
 
 
 def view_around(target: tuple[float, float, float], distance: float, elevation: float, azimuth: float):

@@ -1,12 +1,16 @@
 """Scoring perception against the simulator's truth (sim/perception_truth.py), and the generalisation benchmark's
-seeded small version: random layouts rendered, perceived and scored."""
+seeded small version: random layouts rendered, perceived and scored, one view and two views fused."""
 
 from __future__ import annotations
 
-import numpy as np
+import importlib.util
+from pathlib import Path
 
-from sim.perception_truth import (GOOD_IOU, graph_failures, object_ious, part_failures, score_frame, view_around,
-                                  voxel_keys)
+import numpy as np
+import pytest
+
+from sim.perception_truth import (GOOD_IOU, graph_failures, object_ious, part_failures, score_frame, score_views,
+                                  view_around, voxel_keys)
 
 NAMES = ("table", "box", "can")
 
@@ -62,14 +66,17 @@ def test_a_view_around_a_target_is_at_its_distance_and_elevation():
     assert offset[0] < 0 and abs(offset[1]) < 1e-9  # azimuth 180: from -x, the robot's side
 
 
-def test_the_benchmarks_seeded_small_version_scores_every_frame_and_is_deterministic():
-    import importlib.util
-    from pathlib import Path
-
+@pytest.fixture(scope="module")
+def bench():
+    """The generalisation benchmark's module (benchmarks/bench_perception_generalisation.py)."""
     path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_perception_generalisation.py"
     spec = importlib.util.spec_from_file_location("bench_generalisation", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_benchmarks_seeded_small_version_scores_every_frame_and_is_deterministic(bench):
     layout, truth, shots = bench.frames(0, 1)
     first = score_frame("a", truth, shots[0], bench.perceived(shots[0]))
     _, truth_again, shots_again = bench.frames(0, 1)
@@ -77,3 +84,15 @@ def test_the_benchmarks_seeded_small_version_scores_every_frame_and_is_determini
     assert first == again  # seeded: the same layout, view, noise and perception
     assert set(first.iou) == {obj.id for obj in layout.scene.objects}
     assert first.true_touching == {tuple(sorted(pair)) for pair in layout.touching}  # the truth is the intended graph
+
+
+def test_two_views_recover_the_contact_one_view_misses_in_a_seeded_layout(bench):
+    # Layout 13 from two robot-like views: the first view misses that box_1 touches box_2, the second sees it.
+    _, truth, shots = bench.frames(13, 2)
+    fusion = bench.fused(shots)
+    views = [score_frame(f"view {i}", truth, frame, fusion.views[i]) for i, frame in enumerate(shots)]
+    fused = score_views("fused", truth, shots, fusion)
+    assert ("box_1", "box_2") in views[0].true_touching - views[0].perceived_touching
+    assert ("box_1", "box_2") in views[1].perceived_touching
+    assert ("fused: box_1-box_2", True, True) in bench.hidden_contacts(views, fused)
+    assert fused.perceived_touching == fused.true_touching
