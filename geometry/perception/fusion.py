@@ -3,13 +3,15 @@ object's far side, an object hidden behind another, the lowest points of an obje
 
 Each view is segmented on its own, in its camera frame, exactly as one view is (``geometry.perception.pipeline``:
 the convexity test needs the normals turned towards one camera). Its objects are then matched to the other views'
-objects in the world frame: two objects of different views are one when at least ``match_share`` of the points of
-one of them lie within ``match_distance`` of the other's points (the same surface seen twice; two touching objects
-come that close only along their contact). Matched objects are joined (union-find); where one view holds two
-objects of such a group and another view one (one view merged what the other tells apart, the commonest failure of
-one view), the view with the most objects in the group gives the objects and the other views' points go to the
-nearest of them. Touching and support are computed once, on the joined clouds, over the first view's table plane
-(the reference view's; it also orders the ids ``segment_1``, ``segment_2`` ... left to right in its image).
+objects in the world frame: an object of one view is an object of another when, of its points that lie within
+``match_distance`` of some object of that other view (what both views see of it), at least ``match_share`` lie
+within it of that object's points, and they are at least ``seen_share`` of its points (the same surface seen twice;
+two touching objects come that close only along their contact). Matched objects are joined (connected
+components); where one view holds two objects of such a group and another view one (one view merged what the other
+tells apart, the commonest failure of one view), the count of objects most views give decides, of ties the largest,
+and the other views' points go to the nearest of that view's objects. Touching and support are computed once, on
+the joined clouds, over the first view's table plane (the reference view's; it also orders the ids ``segment_1``,
+``segment_2`` ... left to right in its image).
 
 World frame, metres; its z axis is up (the simulation's and ROS's convention) unless ``gravity`` is given. The
 views must see the table: a view whose table plane is tilted more than ``level_angle`` from level sees no table
@@ -198,8 +200,7 @@ def _fused_segments(results: Sequence[Perception], params: PerceptionParams,
     for group in np.unique(group_of_part):
         members = np.flatnonzero(group_of_part == group)
         views_of = [parts[m][0] for m in members]
-        finest = max(set(views_of), key=lambda v: (views_of.count(v), -v))
-        seeds = [m for m in members if parts[m][0] == finest]
+        seeds = [m for m in members if parts[m][0] == _deciding_view(views_of)]
         seed_tree = kd_tree(np.concatenate([clouds[m] for m in seeds]))
         seed_of_point = np.concatenate([np.full(len(clouds[m]), i) for i, m in enumerate(seeds)])
         for m in members:
@@ -211,6 +212,15 @@ def _fused_segments(results: Sequence[Perception], params: PerceptionParams,
             segments[v][results[v].point_labels == k] = fused + 1 + nearest
         fused += len(seeds)
     return segments
+
+
+def _deciding_view(views_of: list[int]) -> int:
+    """The view that gives the objects of a group of matched objects (``views_of``: the view of each): of the counts
+    of objects the views give, the commonest, and of ties the largest (a view merging two objects is commoner than
+    one splitting an object), then the first view."""
+    counts = {view: views_of.count(view) for view in set(views_of)}
+    votes = list(counts.values())
+    return max(counts, key=lambda view: (votes.count(counts[view]), counts[view], -view))
 
 
 def _matches(points: np.ndarray, others: Sequence, seen, distance: float, fusion: FusionParams) -> list[int]:

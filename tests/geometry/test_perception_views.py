@@ -181,3 +181,11 @@ def test_several_frames_need_a_camera_pose_each(tmp_path, frames, poses, message
     code, out, err = afford("perceive", *args, "--out", tmp_path / "scene.json")
     assert code == 2 and message in err and err.count("\n") == 1
     assert not (tmp_path / "scene.json").exists()
+
+
+def test_of_several_views_the_count_of_objects_most_views_give_decides_and_of_ties_the_largest():
+    from geometry.perception.fusion import _deciding_view
+
+    assert _deciding_view([0, 1, 1]) == 1  # two views: one object in view 0, two in view 1 (view 0 merged them)
+    assert _deciding_view([0, 1, 1, 2]) == 0  # three views: two say one object, one says two (view 1 split it)
+    assert _deciding_view([0, 0, 1, 1, 2]) == 0  # two say two: the first of them
