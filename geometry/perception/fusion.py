@@ -59,7 +59,8 @@ class View:
 @dataclass(frozen=True)
 class FusionParams:
     """How views are matched and checked (see the module docstring): ``match_distance`` m (None: the voxel
-    resolution), ``match_share`` of an object's points, ``level_angle`` degrees, ``plane_gap`` m."""
+    resolution), ``match_share`` and ``seen_share`` of an object's points, ``level_angle`` degrees, ``plane_gap``
+    m."""
 
     match_distance: float | None = None
     match_share: float = 0.5
@@ -97,12 +98,12 @@ def perceive_views(views: Sequence[View], gravity=None, name: str = "scene",
     touching and support, as for one view."""
     if len(views) == 0:
         raise CloudError("perceive: no view given")
-    up = np.array([0.0, 0.0, 1.0]) if gravity is None else -unit_vector(gravity, "gravity")
-    _check_sizes(views)
+    world_up = np.array([0.0, 0.0, 1.0]) if gravity is None else -unit_vector(gravity, "gravity")
+    _check_views(views)
     results = []
     for view in views:
         results.append(_perceive_view(view, params))
-        _check_level(view, results[-1].plane, up, fusion)
+        _check_level(view, results[-1].plane, world_up, fusion)
     plane = _reference_plane(views, results, fusion)
     start = time.perf_counter()
     segment = np.concatenate(_fused_segments(results, params, fusion))
@@ -116,7 +117,7 @@ def perceive_views(views: Sequence[View], gravity=None, name: str = "scene",
     for view in reversed(views):  # the first view's name of a label wins
         names.update(view.label_names or {})
     timings = {f"view {i + 1}": sum(result.timings.values()) for i, result in enumerate(results)}
-    up = np.asarray(plane.normal) if gravity is None else up
+    up = np.asarray(plane.normal) if gravity is None else world_up
     fused = scene_of_groups(world, groups, labels, names or None, plane, up, name, params, timings, start)
     ends = np.cumsum([len(view.points) for view in views])[:-1]
     return Fusion(scene=fused.scene, clouds=fused.clouds, ids=fused.ids,
@@ -124,8 +125,12 @@ def perceive_views(views: Sequence[View], gravity=None, name: str = "scene",
                   timings=fused.timings)
 
 
-def _check_sizes(views: Sequence[View]) -> None:
-    """CloudError unless the views' depth images (those with a ``shape``) are of one size."""
+def _check_views(views: Sequence[View]) -> None:
+    """CloudError unless every view has its camera pose and the views' depth images (those with a ``shape``) are of
+    one size."""
+    for view in views:
+        if view.pose is None:
+            raise CloudError(f"{view.name}: a view to fuse needs its camera pose (camera-to-world)")
     images = [view for view in views if view.shape is not None]
     for view in images[1:]:
         if tuple(view.shape) != tuple(images[0].shape):
