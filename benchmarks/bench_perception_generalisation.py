@@ -82,7 +82,7 @@ def main() -> None:
     parser.add_argument("--out", default=str(ROOT / "out" / "generalisation"))
     parser.add_argument("--worst", type=int, default=5, help="pictures of this many worst frames")
     args = parser.parse_args()
-    scores, fused_scores, hidden, worst = [], [], [], []
+    scores, fused_scores, hidden, worst, joining = [], [], [], [], []
     started = time.perf_counter()
     for seed in range(args.layouts):
         _, truth, shots = frames(seed, args.views)
@@ -97,9 +97,12 @@ def main() -> None:
         if fusion is not None:
             fused_scores.append(score_views(f"layout {seed} fused", truth, shots, fusion))
             hidden += hidden_contacts(layout_scores, fused_scores[-1])
+            joining.append(fusion.timings["objects"] + fusion.timings["contacts"])
     report(scores, time.perf_counter() - started)
     if fused_scores:
         compare(scores, fused_scores, hidden)
+        print(f"fusing (matching, joining, touching and support) after the views: {np.median(joining):.3f} s median "
+              f"per layout, {max(joining):.3f} s at most")
     pictures(worst, Path(args.out))
 
 
