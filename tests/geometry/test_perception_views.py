@@ -22,6 +22,9 @@ SIDE = Camera(pose=look_at((0.7, 0.45, 0.55), (0.0, 0.05, 0.05)))
 BELOW = Camera(pose=look_at((0.1, -0.5, -0.6), (0.0, 0.0, 0.0)))
 SMALL = Camera(pose=SIDE.pose, width=320, height=240, fx=262.5, fy=262.5, cx=159.5, cy=119.5)
 WALL = (Box("wall", (0.0, 0.0, 0.3), (1.5, 0.05, 1.0)),)
+WALL_CAMERA = Camera(pose=look_at((0.0, -0.8, 0.3), (0.0, 0.0, 0.3)))  # level, facing the wall: no table in view
+BALL = (Sphere("ball", (0.0, 0.09, 0.05), 0.05),)
+CLOSE = Camera(pose=look_at((0.0, -0.2, 0.12), (0.0, 0.09, 0.05)))  # a ball filling the view: no plane at all
 
 
 def _frame(camera, shapes=SHAPES, table=(1.2, 0.9), seed=0):
@@ -85,7 +88,7 @@ def test_one_view_fused_is_that_view(frames):
     (lambda: _frame(SMALL), "small: the frame is 320 x 240 pixels, front 640 x 480: the views must be frames of "
                             "one camera, of one size"),
     (lambda: _frame(BELOW), "below: the camera is below the table plane: a frame from the back of the table"),
-    (lambda: _frame(Camera(pose=look_at((0.0, -0.8, 0.3), (0.0, 0.0, 0.3))), WALL, table=None),
+    (lambda: _frame(WALL_CAMERA, WALL, table=None),
      "wall: no table in view: the dominant plane is tilted 90 degrees from level (at most 20)"),
 ])
 def test_views_that_cannot_be_fused_are_one_line_errors_naming_the_view(frames, other, message):
@@ -144,29 +147,44 @@ def test_afford_perceive_fuses_several_frames(tmp_path, frames):
     assert (tmp_path / "scene.npz").exists() and (tmp_path / "scene.png").stat().st_size > 10_000
 
 
-def _bad_frames(tmp_path, frames):
-    """Each bad input's second frame (NAME.png, NAME.json, NAME_pose.txt) and its message."""
-    yield _write(_frame(SMALL), tmp_path, "small"), "the frame is 320 x 240 pixels"
+def _scaled(tmp_path, frames):
     depth, intrinsics, pose = _write(frames[1], tmp_path, "scaled")
     np.savetxt(pose, frames[1].camera.pose @ np.diag([1.1, 1.1, 1.1, 1.0]))
-    yield (depth, intrinsics, pose), "camera pose: not a rigid transform"
-    yield _write(_frame(Camera(pose=look_at((0.0, -0.8, 0.3), (0.0, 0.0, 0.3))), WALL, table=None), tmp_path,
-                 "wall"), "no table in view"
+    return depth, intrinsics, pose
+
+
+def _empty(tmp_path, frames):
     empty = render(SHAPES, SIDE)
     empty.depth[:] = 0.0
-    yield _write(empty, tmp_path, "empty"), "the depth image has no valid (non-zero) pixel"
-    yield _write(_frame(BELOW), tmp_path, "below"), "a frame from the back of the table"
+    return _write(empty, tmp_path, "empty")
 
 
-def test_bad_frames_are_one_line_naming_the_frame_exit_2_and_nothing_written(tmp_path, frames):
-    front = _write(frames[0], tmp_path, "front")
-    for second, message in list(_bad_frames(tmp_path, frames)):
-        before = sorted(path.name for path in tmp_path.iterdir())
-        code, out, err = afford("perceive", *_perceive_args([front, second]), "--out", tmp_path / "scene.json",
-                                "--plot", tmp_path / "scene.png")
-        assert code == 2 and out == "", (message, err)
-        assert err.count("\n") == 1 and "frame 2 (" in err and message in err and "Traceback" not in err, err
-        assert sorted(path.name for path in tmp_path.iterdir()) == before
+# Each bad input's second frame (written as NAME.png, NAME.json, NAME_pose.txt) and its message.
+BAD_FRAMES = {
+    "of another size": (lambda tmp_path, frames: _write(_frame(SMALL), tmp_path, "small"),
+                        "the frame is 320 x 240 pixels, frame 1 ("),
+    "pose not rigid": (_scaled, "camera pose: not a rigid transform"),
+    "no table, a wall": (lambda tmp_path, frames: _write(_frame(WALL_CAMERA, WALL, table=None), tmp_path, "wall"),
+                         "no table in view: the dominant plane is tilted 90 degrees from level"),
+    "no table, a ball": (lambda tmp_path, frames: _write(_frame(CLOSE, BALL, table=None), tmp_path, "ball"),
+                         "no table plane"),
+    "empty depth image": (_empty, "the depth image has no valid (non-zero) pixel"),
+    "from the back of the table": (lambda tmp_path, frames: _write(_frame(BELOW), tmp_path, "below"),
+                                   "the camera is below the table plane: a frame from the back of the table"),
+}
+
+
+@pytest.mark.parametrize("bad", BAD_FRAMES, ids=list(BAD_FRAMES))
+def test_a_bad_frame_is_one_line_naming_the_frame_exit_2_and_nothing_written(tmp_path, frames, bad):
+    write, message = BAD_FRAMES[bad]
+    front, second = _write(frames[0], tmp_path, "front"), write(tmp_path, frames)
+    before = sorted(path.name for path in tmp_path.iterdir())
+    code, out, err = afford("perceive", *_perceive_args([front, second]), "--out", tmp_path / "scene.json",
+                            "--plot", tmp_path / "scene.png")
+    assert code == 2 and out == "", err
+    assert err.count("\n") == 1 and f"frame 2 ({second[0]}): " in err and message in err, err
+    assert "Traceback" not in err
+    assert sorted(path.name for path in tmp_path.iterdir()) == before
 
 
 @pytest.mark.parametrize("poses, message", [
