@@ -10,7 +10,13 @@ existing directory, and none may be an input or another output.
 Several INPUTs are several views of one table (``geometry.perception.fusion``), fused into one scene graph in the
 world frame: each needs its ``--camera-pose``, given once per INPUT in the same order; ``--labels``,
 ``--label-names`` and ``--color`` are given for none of them or once per INPUT, ``--intrinsics`` once for all or
-once per INPUT. The picture shows the fused objects as the first view sees them."""
+once per INPUT. The picture shows the fused objects as the first view sees them.
+
+``afford perceive --watch DIR [--idle SECONDS] [--camera-pose POSE] [--intrinsics K.json] [--depth-scale S]`` reads
+the depth images that are or appear in DIR, in name order, as a stream of one camera
+(``geometry.perception.stream``): a frame whose depth did not change reuses the last segmentation, and the scene
+graph is printed, one JSON line ``{"frame": FILE, ...the scene...}``, for the first frame and whenever it changes;
+``--idle`` stops after that many seconds without a new frame (otherwise Ctrl-C stops)."""
 
 from __future__ import annotations
 
@@ -19,7 +25,7 @@ import json
 from pathlib import Path
 
 from geometry.io.frames import read_pose
-from reasoner.errors import OutputError
+from reasoner.errors import CloudError, OutputError
 from reasoner.scene import scene_to_dict
 
 
@@ -28,7 +34,7 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "perceive", help="segment a point cloud or depth image into a scene (LCCP, touching and support)",
         description="Segment a PLY/PCD cloud, a labelled .npz or a depth image with LCCP and write the scene graph.")
-    parser.add_argument("input", nargs="+", help="a .ply or .pcd cloud, a labelled .npz, or a depth image (.png, 16 "
+    parser.add_argument("input", nargs="*", help="a .ply or .pcd cloud, a labelled .npz, or a depth image (.png, 16 "
                                                  "bit); several: views of one table, fused into one scene graph")
     parser.add_argument("--camera-pose", action="append", help="camera-to-world 4 x 4 matrix, row-major: 16 numbers, "
                         "or a .npy/.txt file of 16 numbers in any shape (4 x 4, 1 x 16 ...); cloud files are then in "
@@ -49,6 +55,10 @@ def register(subparsers) -> None:
     parser.add_argument("--out", help="scene JSON to write (not .npz: its clouds go to the .npz of the same stem)")
     parser.add_argument("--plot", help="picture of the segments and the touching graph (PNG, or the format the "
                                        "suffix names: .pdf, .svg, ...)")
+    parser.add_argument("--watch", metavar="DIR", help="read the depth images that are or appear in DIR as a stream "
+                        "of one camera and print the scene graph (a JSON line) whenever it changes, instead of INPUT")
+    parser.add_argument("--idle", type=float, metavar="SECONDS",
+                        help="with --watch: stop after this many seconds without a new frame (default: never)")
     parser.set_defaults(run=run)
 
 
@@ -59,11 +69,16 @@ def run(args: argparse.Namespace) -> int:
     from geometry.perception.plot import plot_scene
     from geometry.perception.tabletop import TabletopParams
 
-    per_frame = per_frame_options(args)
-    out, plot = check_outputs(args)
     params = PerceptionParams(lccp=LCCPParams(use_sanity_criterion=args.sanity == "on",
                                               min_segment_size=args.min_segment_size),
                               table=TabletopParams(min_segment_size=args.min_segment_size))
+    if args.watch is not None or args.idle is not None:
+        return watch(args, params)
+    if not args.input:
+        raise CloudError("perceive: give an INPUT (a cloud, a depth image, or several views of one table) or "
+                         "--watch DIR")
+    per_frame = per_frame_options(args)
+    out, plot = check_outputs(args)
     poses = [read_pose(text) for text in per_frame["camera_pose"]]
     if len(args.input) == 1:
         result, observation = perceive_file(args.input[0], poses[0], *(per_frame[option][0] for option in
@@ -89,12 +104,34 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def watch(args: argparse.Namespace, params) -> int:
+    """``afford perceive --watch DIR``: print the scene graph of the stream of depth images in DIR whenever it
+    changes (module docstring); CloudError for options that are not for a stream."""
+    from geometry.perception.stream import perceive_stream, watched_frames
+
+    if args.watch is None:
+        raise CloudError("--idle: only with --watch DIR")
+    given = [flag for flag, value in (("INPUT", args.input), ("--out", args.out), ("--plot", args.plot),
+                                      ("--labels", args.labels), ("--label-names", args.label_names),
+                                      ("--color", args.color)) if value]
+    given += [flag for flag, value in (("--camera-pose", args.camera_pose), ("--intrinsics", args.intrinsics))
+              if value and len(value) > 1]
+    if given:
+        raise CloudError(f"--watch: not with {', '.join(given)} (--watch prints each scene graph that changes, "
+                         "of one camera: at most one --camera-pose and one --intrinsics)")
+    if args.idle is not None and not args.idle >= 0:
+        raise CloudError(f"--idle: expected a number of seconds, at least 0, got {args.idle}")
+    frames = watched_frames(args.watch, read_pose((args.camera_pose or [None])[0]), (args.intrinsics or [None])[0],
+                            args.depth_scale, args.idle)
+    for update in perceive_stream(frames, params):
+        print(json.dumps({"frame": update.name, **scene_to_dict(update.perception.scene)}), flush=True)
+    return 0
+
+
 def per_frame_options(args: argparse.Namespace) -> dict[str, list]:
     """The options given per INPUT (``camera_pose``, ``labels``, ``label_names``, ``intrinsics``, ``color``), each a
     list with one entry (None: not given) per INPUT; CloudError unless each is given as often as the usage says
     (module docstring)."""
-    from reasoner.errors import CloudError
-
     count = len(args.input)
     lists = {}
     for option in ("camera_pose", "labels", "label_names", "intrinsics", "color"):

@@ -43,12 +43,12 @@ from reasoner.scene import Scene
 @dataclass(frozen=True, eq=False)
 class View:
     """One frame of several: ``points`` (N, 3) in its camera frame, metres (NaN rows where nothing is measured),
-    ``pose`` its camera-to-world 4 x 4, ``colors`` (N, 3) 0-255 or None, ``labels`` (N,) integers or None (a label
-    source, as for one view) with ``label_names``, ``shape`` (H, W) of a depth image or None, and the ``name`` that
-    messages give it."""
+    ``pose`` its camera-to-world 4 x 4 (None: none, which fusion refuses and a stream allows), ``colors`` (N, 3)
+    0-255 or None, ``labels`` (N,) integers or None (a label source, as for one view) with ``label_names``,
+    ``shape`` (H, W) of a depth image or None, and the ``name`` that messages give it."""
 
     points: np.ndarray
-    pose: np.ndarray
+    pose: np.ndarray | None
     colors: np.ndarray | None = None
     labels: np.ndarray | None = None
     label_names: Mapping[int, str] | None = None
