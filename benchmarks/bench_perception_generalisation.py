@@ -2,7 +2,7 @@
 (sim.world.layouts), each rendered by the simulated Kinect from several robot-like views, perceived, and scored
 against the simulator's truth (sim.perception_truth).
 
-    python benchmarks/bench_perception_generalisation.py [--layouts 100] [--views 2] [--out out/generalisation]
+    python benchmarks/bench_perception_generalisation.py [--layouts 100] [--first 0] [--views 2] [--out out/generalisation]
 
 Prints the share of objects found (voxel IoU at least 0.8) by kind of object, touching precision and recall,
 support accuracy, the share of frames whose whole scene graph is right, the failures by kind, and the time per
@@ -78,13 +78,14 @@ def kind(object_id: str) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--layouts", type=int, default=100)
+    parser.add_argument("--first", type=int, default=0, help="the first layout's seed (layouts --first, --first + 1 ...)")
     parser.add_argument("--views", type=int, default=2)
     parser.add_argument("--out", default=str(ROOT / "out" / "generalisation"))
     parser.add_argument("--worst", type=int, default=5, help="pictures of this many worst frames")
     args = parser.parse_args()
     scores, fused_scores, hidden, worst, joining = [], [], [], [], []
     started = time.perf_counter()
-    for seed in range(args.layouts):
+    for seed in range(args.first, args.first + args.layouts):
         _, truth, shots = frames(seed, args.views)
         fusion = fused(shots) if len(shots) > 1 else None
         layout_scores = []

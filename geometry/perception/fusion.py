@@ -9,7 +9,10 @@ within it of that object's points, and they are at least ``seen_share`` of its p
 two touching objects come that close only along their contact). Matched objects are joined (connected
 components); where one view holds two objects of such a group and another view one (one view merged what the other
 tells apart, the commonest failure of one view), the count of objects most views give decides, of ties the largest,
-and the other views' points go to the nearest of that view's objects. Touching and support are computed once, on
+and the other views' points go to the nearest of that view's objects. On a tie (with two views, whenever they
+disagree) that view's pieces that meet without a concave crease are joined: two objects meet at a concave crease
+(a box beside a taller one, a ball on a box), while one view's split of one object runs along its smooth side or
+a convex edge. Touching and support are computed once, on
 the joined clouds, over the first view's table plane (the reference view's; it also orders the ids ``segment_1``,
 ``segment_2`` ... left to right in its image).
 
@@ -60,13 +63,18 @@ class View:
 class FusionParams:
     """How views are matched and checked (see the module docstring): ``match_distance`` m (None: the voxel
     resolution), ``match_share`` and ``seen_share`` of an object's points, ``level_angle`` degrees, ``plane_gap``
-    m."""
+    m, and the crease test of pieces on a tie (``_one_object``): ``crease_angle`` degrees, ``crease_radius`` m,
+    ``crease_samples`` and ``concave_share``."""
 
     match_distance: float | None = None
     match_share: float = 0.5
     seen_share: float = 0.1
     level_angle: float = 20.0
     plane_gap: float = 0.02
+    crease_angle: float = 20.0
+    crease_radius: float = 0.012
+    crease_samples: int = 40
+    concave_share: float = 0.2
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,7 +114,8 @@ def perceive_views(views: Sequence[View], gravity=None, name: str = "scene",
         _check_level(view, results[-1].plane, world_up, fusion)
     plane = _reference_plane(views, results, fusion)
     start = time.perf_counter()
-    segment = np.concatenate(_fused_segments(results, params, fusion))
+    cameras = [check_pose(view.pose)[:3, 3] for view in views]
+    segment = np.concatenate(_fused_segments(results, cameras, params, fusion))
     world = np.concatenate([_moved(view.points, check_pose(view.pose)) for view in views])
     reference = np.linalg.inv(check_pose(views[0].pose))
     groups = object_groups(_moved(world, reference), segment, params.min_object_points)
@@ -179,9 +188,10 @@ def _moved(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return np.asarray(points, dtype=float) @ pose[:3, :3].T + pose[:3, 3]
 
 
-def _fused_segments(results: Sequence[Perception], params: PerceptionParams,
+def _fused_segments(results: Sequence[Perception], cameras: Sequence[np.ndarray], params: PerceptionParams,
                     fusion: FusionParams) -> list[np.ndarray]:
-    """Per view, the fused object of each of its points (0 the table, 1, 2 ... the fused objects, -1 none)."""
+    """Per view, the fused object of each of its points (0 the table, 1, 2 ... the fused objects, -1 none);
+    ``cameras`` the views' camera centres (world frame)."""
     distance = params.supervoxels.voxel_resolution if fusion.match_distance is None else fusion.match_distance
     parts = [(v, k) for v, result in enumerate(results) for k in range(1, len(result.ids))]
     clouds = [results[v].clouds[results[v].ids[k]] for v, k in parts]
@@ -206,16 +216,19 @@ def _fused_segments(results: Sequence[Perception], params: PerceptionParams,
         members = np.flatnonzero(group_of_part == group)
         views_of = [parts[m][0] for m in members]
         seeds = [m for m in members if parts[m][0] == _deciding_view(views_of)]
+        joined = np.arange(len(seeds))
+        if _tied(views_of):
+            joined = _joined_pieces([clouds[m] for m in seeds], cameras[parts[seeds[0]][0]], fusion)
         seed_tree = kd_tree(np.concatenate([clouds[m] for m in seeds]))
-        seed_of_point = np.concatenate([np.full(len(clouds[m]), i) for i, m in enumerate(seeds)])
+        seed_of_point = np.concatenate([np.full(len(clouds[m]), joined[i]) for i, m in enumerate(seeds)])
         for m in members:
             v, k = parts[m]
             if m in seeds:
-                nearest = np.full(len(clouds[m]), seeds.index(m))
+                nearest = np.full(len(clouds[m]), joined[seeds.index(m)])
             else:
                 nearest = seed_of_point[seed_tree.query(clouds[m], k=1)[1]]
             segments[v][results[v].point_labels == k] = fused + 1 + nearest
-        fused += len(seeds)
+        fused += int(joined.max()) + 1
     return segments
 
 
@@ -226,6 +239,62 @@ def _deciding_view(views_of: list[int]) -> int:
     counts = {view: views_of.count(view) for view in set(views_of)}
     votes = list(counts.values())
     return max(counts, key=lambda view: (votes.count(counts[view]), counts[view], -view))
+
+
+def _tied(views_of: list[int]) -> bool:
+    """Whether the views of a group of matched objects (``views_of``: the view of each) give two counts of objects
+    equally often (with two views: whenever they disagree)."""
+    counts = [views_of.count(view) for view in set(views_of)]
+    votes = [counts.count(count) for count in set(counts)]
+    return votes.count(max(votes)) > 1
+
+
+def _joined_pieces(pieces: Sequence[np.ndarray], camera: np.ndarray, fusion: FusionParams) -> np.ndarray:
+    """The fused object (0, 1 ...) of each of one view's ``pieces`` (world points; ``camera`` the view's camera
+    centre) when the views tie on their count: pieces that meet without a concave crease (``_one_object``) are one
+    object split, pieces that meet at a concave crease (two objects) or do not meet stay apart."""
+    pairs = [(a, b) for a in range(len(pieces)) for b in range(a + 1, len(pieces))
+             if _one_object(pieces[a], pieces[b], camera, fusion)]
+    rows, cols = zip(*pairs) if pairs else ((), ())
+    graph = coo_matrix((np.ones(len(pairs)), (rows, cols)), shape=(len(pieces), len(pieces)))
+    return connected_components(graph, directed=False)[1]
+
+
+def _one_object(a: np.ndarray, b: np.ndarray, camera: np.ndarray, fusion: FusionParams) -> bool:
+    """Whether the pieces ``a`` and ``b`` (n, 3 world points of the view whose camera centre is ``camera``) are one
+    object split: they meet, and fewer than ``concave_share`` of the points sampled along where they meet, from
+    either side (``_creases``), lie on a concave crease."""
+    trees = kd_tree(a), kd_tree(b)
+    creases = _creases(a, b, *trees, camera, fusion) + _creases(b, a, *reversed(trees), camera, fusion)
+    return bool(creases) and float(np.mean(creases)) < fusion.concave_share
+
+
+def _creases(a: np.ndarray, b: np.ndarray, tree_a, tree_b, camera: np.ndarray, fusion: FusionParams) -> list[bool]:
+    """At up to ``crease_samples`` points of ``a`` within ``crease_radius`` of ``b`` (evenly spaced in ``a``'s
+    order; ``tree_a``, ``tree_b`` their k-d trees), whether they lie on a concave crease: the patches of ``a`` and
+    of ``b`` within ``crease_radius`` of the point and of its nearest point of ``b`` have least-squares normals n
+    (turned towards ``camera``) more than ``crease_angle`` apart and concave by LCCP's test, (n_a - n_b) . (c_a -
+    c_b) < 0 for their centroids c."""
+    gap, nearest = tree_b.query(a, k=1)
+    band = np.flatnonzero(gap < fusion.crease_radius)
+    creases = []
+    for index in band[::max(1, len(band) // fusion.crease_samples)]:
+        patch_a = a[tree_a.query_ball_point(a[index], fusion.crease_radius)]
+        patch_b = b[tree_b.query_ball_point(b[nearest[index]], fusion.crease_radius)]
+        if len(patch_a) < 5 or len(patch_b) < 5:
+            continue
+        (centre_a, normal_a), (centre_b, normal_b) = (_patch(patch, camera) for patch in (patch_a, patch_b))
+        bent = float(normal_a @ normal_b) < np.cos(np.radians(fusion.crease_angle))
+        creases.append(bent and float((normal_a - normal_b) @ (centre_a - centre_b)) < 0)
+    return creases
+
+
+def _patch(points: np.ndarray, camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The centroid of ``points`` (n, 3) and the unit normal of their least-squares plane, turned towards
+    ``camera``."""
+    centre = points.mean(axis=0)
+    normal = np.linalg.eigh((points - centre).T @ (points - centre))[1][:, 0]
+    return centre, (normal if float(normal @ (camera - centre)) >= 0 else -normal)
 
 
 def _matches(points: np.ndarray, others: Sequence, seen, distance: float, fusion: FusionParams) -> list[int]:

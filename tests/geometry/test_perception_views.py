@@ -12,7 +12,7 @@ import pytest
 from conftest import ROOT
 from geometry.perception.fusion import View, perceive_views
 from geometry.perception.pipeline import perceive
-from geometry.synthetic.raycast import Box, Camera, Sphere, look_at, render, write_depth_image
+from geometry.synthetic.raycast import Box, Camera, Cylinder, Sphere, look_at, render, write_depth_image
 from reasoner.errors import CloudError
 
 # A tall box with a ball against its back face: from the front the box hides the ball, from the side both show.
@@ -207,3 +207,30 @@ def test_of_several_views_the_count_of_objects_most_views_give_decides_and_of_ti
     assert _deciding_view([0, 1, 1]) == 1  # two views: one object in view 0, two in view 1 (view 0 merged them)
     assert _deciding_view([0, 1, 1, 2]) == 0  # three views: two say one object, one says two (view 1 split it)
     assert _deciding_view([0, 0, 1, 1, 2]) == 0  # two say two: the first of them
+
+
+def _pieces(shapes, cut=None):
+    """World points of ``shapes`` (no table) seen from FRONT, 2 mm noise: one piece per shape, or the one shape
+    cut at height ``cut`` (m) into its lower and upper pieces."""
+    frame = render(shapes, FRONT, table=None, noise=0.002, seed=3)
+    points, labels = frame.points_world(), frame.labels.reshape(-1)
+    if cut is None:
+        return [points[labels == frame.names.index(shape.name)] for shape in shapes]
+    mine = points[labels == frame.names.index(shapes[0].name)]
+    return [mine[mine[:, 2] < cut], mine[mine[:, 2] >= cut]]
+
+
+@pytest.mark.parametrize("shapes, cut, one", [
+    ((Cylinder("can", (0.0, 0.0, 0.1), 0.04, 0.2),), 0.1, True),  # a smooth side cut across
+    ((Box("box", (0.0, 0.0, 0.1), (0.16, 0.08, 0.2)),), 0.195, True),  # cut along the top's convex edge
+    ((Box("box", (0.0, 0.0, 0.1), (0.16, 0.08, 0.2)), Sphere("ball", (0.0, 0.0, 0.25), 0.05)), None, False),
+    ((Box("box", (0.0, 0.0, 0.05), (0.1, 0.1, 0.1)), Box("tall", (0.1, 0.0, 0.1), (0.1, 0.1, 0.2))), None, False),
+    ((Box("box", (0.0, 0.0, 0.05), (0.1, 0.1, 0.1)), Box("far", (0.3, 0.0, 0.05), (0.1, 0.1, 0.1))), None, False),
+], ids=["can cut across", "box cut along its edge", "ball on a box", "box beside a taller box", "apart"])
+def test_on_a_tie_two_pieces_of_one_view_are_one_object_unless_they_meet_at_a_concave_crease(shapes, cut, one):
+    from geometry.perception.fusion import FusionParams, _one_object
+
+    a, b = _pieces(shapes, cut)
+    assert len(a) > 200 and len(b) > 200
+    assert _one_object(a, b, FRONT.pose[:3, 3], FusionParams()) is one
+    assert _one_object(b, a, FRONT.pose[:3, 3], FusionParams()) is one
