@@ -134,9 +134,18 @@ def scene_of_groups(points: np.ndarray, groups: list[np.ndarray], labels: np.nda
     along ``up`` over ``plane`` (both in the output frame); ``start`` is when the grouping began (perf_counter)."""
     ids, object_labels = object_names(groups, labels, label_names)
     point_labels = np.full(len(points), -1)
+    sizes = []
     for index, mask in enumerate(groups):
         point_labels[mask] = index
-    clouds = {ids[i]: points[mask] for i, mask in enumerate(groups)}
+        sizes.append(int(np.count_nonzero(mask)))
+    # Many disjoint groups: the clouds from one sort of the labels rather than a pass over the points each (with a
+    # few groups the passes are faster).
+    if len(groups) > 8 and sum(sizes) == np.count_nonzero(point_labels >= 0):
+        order = np.argsort(point_labels.astype(np.int16 if len(groups) < 2**15 else np.int64), kind="stable")
+        ends = np.cumsum(sizes) + (len(points) - sum(sizes))  # the unlabelled points sort first
+        clouds = {ids[i]: points[order[end - size:end]] for i, (size, end) in enumerate(zip(sizes, ends))}
+    else:
+        clouds = {ids[i]: points[mask] for i, mask in enumerate(groups)}
     timings["objects"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -183,7 +192,9 @@ def object_groups(points: np.ndarray, segment: np.ndarray, min_points: int) -> l
     in the image (by the direction's x/z in the camera frame, then y/z)."""
     counts = np.bincount(segment[segment >= 0], minlength=int(segment.max()) + 1)
     objects = [s for s in np.flatnonzero(counts >= min_points) if s != 0]
-    centres = {s: points[segment == s].mean(axis=0) for s in objects}
+    # One pass for all the centres, not one per object; the unlabelled points (-1, perhaps NaN) go to bin 0, unused.
+    sums = [np.bincount(segment + 1, weights=points[:, axis], minlength=len(counts) + 1) for axis in range(3)]
+    centres = {s: np.array([total[s + 1] for total in sums]) / counts[s] for s in objects}
     objects.sort(key=lambda s: (centres[s][0] / centres[s][2], centres[s][1] / centres[s][2]))
     return [segment == 0] + [segment == s for s in objects]
 
