@@ -99,13 +99,13 @@ def test_two_views_recover_the_contact_one_view_misses_in_a_seeded_layout(bench)
 
 
 def test_two_views_join_the_pieces_of_an_object_one_view_splits_in_a_seeded_layout(bench):
-    # Layout 15 from two robot-like views: the second view splits cylinder_2 into two pieces, one on the other, that
-    # meet on its smooth side (no concave crease); the first sees it whole. Fused, it is one object on the table.
-    _, truth, shots = bench.frames(15, 2)
+    # Layout 68 from two robot-like views: the second view splits cylinder_1 into two pieces, one on the other; the
+    # first sees it whole. Fused (a tie on the count, broken by the crease test), it is one object on its tray.
+    # (Layout 15 served here until the supervoxels followed PCL's expansion order exactly: its split went away.)
+    _, truth, shots = bench.frames(68, 2)
     fusion = bench.fused(shots)
     views = [score_frame(f"view {i}", truth, frame, fusion.views[i]) for i, frame in enumerate(shots)]
     fused = score_views("fused", truth, shots, fusion)
-    assert views[1].perceived_support["cylinder_2"] == "cylinder_2_2"
-    assert ("cylinder_2", "table") in views[0].perceived_touching
-    assert "cylinder_2_2" not in fusion.ids and fused.perceived_support["cylinder_2"] == "table"
-    assert ("fused: cylinder_2-table", True, True) in bench.hidden_contacts(views, fused)
+    assert views[1].perceived_support["cylinder_1_2"] == "cylinder_1"
+    assert "cylinder_1_2" not in views[0].perceived_support
+    assert "cylinder_1_2" not in fusion.ids and fused.perceived_support["cylinder_1"] == "tray_1"
