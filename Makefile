@@ -21,6 +21,7 @@ bench: setup
 	.venv/bin/python benchmarks/bench_store.py --scenes 200
 	.venv/bin/python benchmarks/bench_directions.py
 	.venv/bin/python benchmarks/bench_perception.py
+	.venv/bin/python benchmarks/bench_perception_stream.py
 	.venv/bin/python benchmarks/bench_robot.py
 	.venv/bin/python benchmarks/bench_sim.py
 	.venv/bin/python benchmarks/bench_knowledge.py
