@@ -111,6 +111,7 @@ def test_afford_perceive_watch_prints_the_graph_when_it_changes_and_reads_frames
     (["INPUT.png"], "--watch: not with INPUT"),
     (["--out", "scene.json"], "--watch: not with --out"),
     (["--labels", "labels.npy"], "--watch: not with --labels"),
+    (["--store", "store"], "--watch: not with --store"),
     (["--idle", "-1"], "--idle: expected a number of seconds, at least 0, got -1.0"),
 ])
 def test_afford_perceive_watch_refuses_what_is_not_for_a_stream(tmp_path, options, message):
