@@ -1,6 +1,7 @@
 """The loops of VCCS supervoxels (geometry/perception/supervoxels.py) that numpy cannot vectorise or only by sorting,
-compiled with numba: binning the points into voxels, each voxel's normal in closed form (PCL's eigen33), and the
-expansion, in which each supervoxel in turn takes voxels from the ones before it, replayed in PCL's order exactly.
+compiled with numba: binning the points into voxels, each voxel's normal in closed form (PCL's eigen33), the seed
+octree grown point by point, and the expansion, in which each supervoxel in turn takes voxels from the ones before
+it, replayed in PCL's order exactly.
 
 Written here because no maintained library implements VCCS for Python (PCL's Python bindings are unmaintained).
 numba compiles each loop on its first call after an install or a change of this file (some 10 to 30 s, once;
