@@ -14,14 +14,12 @@ from rdflib import Graph, URIRef
 from rdflib.namespace import OWL, RDF
 
 from .errors import SceneError
-from .inputs import input_file, quiet_rdflib, shown
-from .rdfxml import read_rdfxml
-from .scene import Scene, iri_tail, knowledge_from_graph, make_scene, turtle_reason
+from .inputs import input_file, shown
+from .scene import Scene, iri_tail, knowledge_from_graph, make_scene, read_rdf_file
 from .vocabulary import AFF
 
 #: The RDF syntaxes a knowledge file may be written in, by suffix (rdflib's format names).
 SYNTAXES = {".ttl": "turtle", ".turtle": "turtle", ".nt": "nt", ".owl": "xml", ".rdf": "xml"}
-SYNTAX_NAMES = {"turtle": "Turtle", "nt": "N-Triples", "xml": "RDF/XML"}
 
 
 def read_knowledge(path: str | Path, scene: Scene) -> Scene:
@@ -32,17 +30,7 @@ def read_knowledge(path: str | Path, scene: Scene) -> Scene:
     if syntax is None:
         raise SceneError(f"{shown(path)}: a knowledge file is RDF, named .ttl (Turtle), .nt (N-Triples), or .owl or "
                          f".rdf (RDF/XML), not {path.suffix or 'without a suffix'}")
-    try:
-        with quiet_rdflib():
-            if syntax == "xml":
-                graph = read_rdfxml(path, SceneError)
-            else:
-                graph = Graph()
-                graph.parse(path, format=syntax)
-    except SceneError:
-        raise
-    except Exception as error:  # rdflib's parsers raise several unrelated exception types
-        raise SceneError(f"{shown(path)}: not valid {SYNTAX_NAMES[syntax]} ({turtle_reason(error)})") from None
+    graph = read_rdf_file(path, syntax)
     return with_knowledge(scene, knowledge_in_graph(graph, scene, shown(path)))
 
 

@@ -33,7 +33,7 @@ from . import queries
 from .engine import RDFLIB_TERMS, Terms
 from .errors import SceneError
 from .inputs import input_file, quiet_rdflib, read_json, shown
-from .rdfxml import ordered_graph
+from .rdfxml import ordered_graph, read_rdfxml
 from .vocabulary import AFF, NAME_PATTERN, NAME_RULE
 
 HAND_ID = "hand"
@@ -315,18 +315,32 @@ def read_scene(path: str | Path) -> Scene:
     """Read a scene from a ``.json`` or Turtle (``.ttl``) file; raise SceneError naming what is wrong."""
     path = input_file(path, "scene file", SceneError)
     if path.suffix.lower() in (".ttl", ".turtle"):
-        graph = Graph()
-        try:
-            with quiet_rdflib():
-                graph.parse(path, format="turtle")
-        except Exception as error:  # rdflib's Turtle parser raises several unrelated exception types
-            raise SceneError(f"{path}: not valid Turtle ({turtle_reason(error)})") from None
-        return scene_from_graph(graph, str(path), default_name=path.stem)
+        return scene_from_graph(read_rdf_file(path), str(path), default_name=path.stem)
     scene = scene_from_dict(read_json(path, "valid JSON", SceneError), str(path), default_name=path.stem)
     if scene.clouds is not None:
         clouds = input_file(path.parent / scene.clouds, "clouds file", SceneError).resolve()
         scene = Scene(scene.name, scene.objects, scene.touching, scene.comment, str(clouds))
     return scene
+
+
+#: The RDF syntaxes read_rdf_file reads (rdflib's format names) and their names in messages.
+RDF_SYNTAX_NAMES = {"turtle": "Turtle", "nt": "N-Triples", "xml": "RDF/XML"}
+
+
+def read_rdf_file(path: Path, syntax: str = "turtle") -> Graph:
+    """The graph of the RDF file at ``path`` in ``syntax`` (a key of RDF_SYNTAX_NAMES; RDF/XML with
+    reasoner.rdfxml's limits); SceneError naming the file and the parser's reason when it is not valid."""
+    try:
+        with quiet_rdflib():
+            if syntax == "xml":
+                return read_rdfxml(path, SceneError)
+            graph = Graph()
+            graph.parse(path, format=syntax)
+            return graph
+    except SceneError:
+        raise
+    except Exception as error:  # rdflib's parsers raise several unrelated exception types
+        raise SceneError(f"{shown(path)}: not valid {RDF_SYNTAX_NAMES[syntax]} ({turtle_reason(error)})") from None
 
 
 def turtle_reason(error: Exception) -> str:
