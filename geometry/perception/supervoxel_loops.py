@@ -85,35 +85,40 @@ def expand(indptr, indices, xyz, normals, rgb, seeds, rounds, seed_resolution, c
                         changed = True
         if not changed:  # the same owners and centroids: every later round would be this one again
             break
-        _update_centroids(owner, xyz, rgb, normals, centroid, alive)
+        figures, size = centroids_of(owner, helpers, xyz, rgb, normals)
+        for helper in range(helpers):
+            if size[helper] == 0:  # empty: PCL erases the helper
+                alive[helper] = False
+            else:
+                centroid[helper] = figures[helper]
     return owner
 
 
 @compiled
-def _update_centroids(owner, xyz, rgb, normals, centroid, alive):
-    """PCL's updateCentroid for every supervoxel (sums in float64), and the empty ones no longer ``alive``."""
-    helpers = len(centroid)
-    sums = np.zeros((helpers, 9))
-    size = np.zeros(helpers, dtype=np.int64)
+def centroids_of(owner, count, xyz, rgb, normals):
+    """PCL's updateCentroid for each of ``count`` supervoxels (``owner``: each voxel's, -1 for none): the mean
+    position (columns 0-2) and colour (3-5) of its voxels and the normalised sum of their normals (6-8; a zero sum
+    stays zero, as Eigen's normalize() leaves it, and a NaN one NaN), summed in float64 in voxel order; and the
+    number of voxels of each (a supervoxel without any gets zeros)."""
+    figures = np.zeros((count, 9))
+    size = np.zeros(count, dtype=np.int64)
     for voxel in range(len(owner)):
         helper = owner[voxel]
         if helper < 0:
             continue
         size[helper] += 1
         for axis in range(3):
-            sums[helper, axis] += xyz[voxel, axis]
-            sums[helper, 3 + axis] += rgb[voxel, axis]
-            sums[helper, 6 + axis] += normals[voxel, axis]
-    for helper in range(helpers):
-        if size[helper] == 0:
-            alive[helper] = False
-            continue
-        length = np.sqrt(sums[helper, 6] ** 2 + sums[helper, 7] ** 2 + sums[helper, 8] ** 2)
-        for axis in range(3):
-            centroid[helper, axis] = sums[helper, axis] / size[helper]
-            centroid[helper, 3 + axis] = sums[helper, 3 + axis] / size[helper]
-            # Eigen's normalize() leaves a zero vector as it is; a NaN sum stays NaN
-            centroid[helper, 6 + axis] = sums[helper, 6 + axis] / length if length > 0 else sums[helper, 6 + axis]
+            figures[helper, axis] += xyz[voxel, axis]
+            figures[helper, 3 + axis] += rgb[voxel, axis]
+            figures[helper, 6 + axis] += normals[voxel, axis]
+    for helper in range(count):
+        length = np.sqrt(figures[helper, 6] ** 2 + figures[helper, 7] ** 2 + figures[helper, 8] ** 2)
+        for axis in range(6):
+            figures[helper, axis] /= max(size[helper], 1)
+        if length > 0:
+            for axis in range(6, 9):
+                figures[helper, axis] /= length
+    return figures, size
 
 
 @compiled

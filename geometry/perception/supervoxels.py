@@ -141,7 +141,8 @@ def supervoxels(points: np.ndarray, colors: np.ndarray | None = None,
     alive, index = np.unique(owner[owner >= 0], return_inverse=True)
     compact = np.full(len(owner), -1)
     compact[owner >= 0] = index
-    sv_centroids, sv_colors, sv_normals = _centroids(compact, len(alive), centroids, voxel_colors, normals)
+    figures, _ = supervoxel_loops.centroids_of(compact, len(alive), centroids, voxel_colors, normals)
+    sv_centroids, sv_colors, sv_normals = figures[:, :3].copy(), figures[:, 3:6].copy(), figures[:, 6:].copy()
     return Supervoxels(
         voxel_of_point=voxel_of_point, voxel_centroids=centroids, voxel_normals=normals, voxel_colors=voxel_colors,
         voxel_owner=compact, centroids=sv_centroids, normals=sv_normals, colors=sv_colors,
@@ -252,19 +253,6 @@ def _morton(cells):
         for axis in range(3):
             code = (code << 1) | ((cells[:, axis] >> bit) & 1)
     return code
-
-
-def _centroids(owner, count, centroids, colors, normals):
-    """Mean position and colour and normalised normal sum of each supervoxel's voxels (PCL's updateCentroid)."""
-    owned = owner >= 0
-    size = np.bincount(owner[owned], minlength=count).astype(float)
-    size[size == 0] = 1
-    mean = np.stack([np.bincount(owner[owned], centroids[owned, a], minlength=count) for a in range(3)], 1)
-    colour = np.stack([np.bincount(owner[owned], colors[owned, a], minlength=count) for a in range(3)], 1)
-    normal = np.stack([np.bincount(owner[owned], normals[owned, a], minlength=count) for a in range(3)], 1)
-    length = np.linalg.norm(normal, axis=1, keepdims=True)
-    normal = normal / np.where(length == 0, 1.0, length)  # Eigen leaves a zero vector as it is; NaN stays NaN
-    return mean / size[:, None], colour / size[:, None], normal
 
 
 def _expand(centroids, normals, colors, adjacency, seeds, params):
