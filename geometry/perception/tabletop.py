@@ -237,23 +237,17 @@ def _merge_feet(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, 
         component[component == label] = into
         voxel_label[voxel_label == label] = into
         heights = voxel_height[voxel_label == into]
-        top[into], bottom[into] = (_quantile_of(heights, q) for q in (quantile, 1.0 - quantile))
+        (top[into],), (bottom[into],) = _group_quantiles(np.zeros(len(heights), dtype=int), heights, 1,
+                                                         [quantile, 1.0 - quantile])
         top[label] = bottom[label] = np.nan
         if facing_up is not None:
             for figures in (sizes, up, supervoxels):
                 figures[into] += figures[label]
                 figures[label] = 0
-            level[into] = _quantile_of(voxel_height[(voxel_label == into) & facing_up], 0.5)
+            flat_heights = voxel_height[(voxel_label == into) & facing_up]
+            (level[into],), = _group_quantiles(np.zeros(len(flat_heights), dtype=int), flat_heights, 1, [0.5])
             level[label] = np.nan
     return component
-
-
-def _quantile_of(values: np.ndarray, q: float) -> float:
-    """The ``q`` quantile of ``values`` as :func:`_group_quantiles` takes it (the value at floor(q (n - 1)) in
-    order), NaN for none."""
-    if len(values) == 0:
-        return np.nan
-    return float(np.partition(values, int(np.floor(q * (len(values) - 1))))[int(np.floor(q * (len(values) - 1)))])
 
 
 def _join_flat_tops(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, voxel_height: np.ndarray,
