@@ -8,7 +8,7 @@ from typing import Iterator
 
 from .errors import OntologyError, SceneError, SelectionError
 from .facts import SceneFacts, read_facts
-from .inputs import check_type, shown
+from .inputs import check_type, listed, shown
 from .knowledge import KnowledgeBase
 from .object_knowledge import has_knowledge, scene_knowledge
 from .query_plans import PLAN_TERMS
@@ -90,9 +90,8 @@ def check_selection(scene: Scene, main: str, primary: str | None, secondary: str
             continue
         if not isinstance(obj, str) or not scene.has_object(obj):
             named = repr(shown(obj)) if isinstance(obj, str) else shown(repr(obj))
-            hand = scene.hand
             raise SelectionError(f"{role} {named} is not an object of scene {shown(scene.name)!r} "
-                                 f"(objects: {_listed(i for i in scene.ids if i != hand)})")
+                                 f"(objects: {_objects(scene)})")
         if obj == scene.hand:
             raise SelectionError(f"{role} {obj!r} is the robot's hand, which cannot be a {role} object")
         if role != "main" and obj == main:
@@ -105,8 +104,8 @@ def check_selection(scene: Scene, main: str, primary: str | None, secondary: str
 LISTED = 10
 
 
-def _listed(ids) -> str:
-    """Object ids as a message lists them: the first LISTED, then how many more."""
-    ids = list(ids)
-    more = len(ids) - LISTED
-    return ", ".join(ids[:LISTED]) + (f" and {more:,} more" if more > 0 else "")
+def _objects(scene: Scene) -> str:
+    """The objects of a scene, the hand left out, as a message lists them: the first LISTED, then how many more."""
+    ids = [i for i in scene.ids if i != scene.hand]
+    return listed(ids[:LISTED], len(ids))
+

@@ -75,7 +75,12 @@ def candidates(binding: RoleBinding, cells, bindings: dict[str, str], facts: Sce
     """The objects that can fill a role tried over the scene (enumerated, resting_on, or selected without a
     selection), given the roles bound so far and the precondition ``cells`` (first, second, relation) that its
     binding makes checkable, sorted."""
-    return sorted(_filtered(*_pool(binding, cells, bindings, facts), bindings))
+    return sorted(candidate_set(binding, cells, bindings, facts))
+
+
+def candidate_set(binding: RoleBinding, cells, bindings: dict[str, str], facts: SceneFacts) -> set[str]:
+    """The :func:`candidates` as a set, unsorted."""
+    return _filtered(*_pool(binding, cells, bindings, facts), bindings)
 
 
 def counted(binding: RoleBinding, cells, bindings: dict[str, str], facts: SceneFacts) -> tuple[str | None, int]:

@@ -27,6 +27,7 @@ class SceneFacts:
     members: frozenset[str] = field(repr=False, compare=False)  # the objects, as a set
     _touching: dict = field(default_factory=dict, repr=False, compare=False)
     _subgraphs: dict = field(default_factory=dict, repr=False, compare=False)
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)  # what the rules derive once a scene
 
     def touching(self, obj: str) -> frozenset[str]:
         """The ids of the objects that touch ``obj`` (queries/touching.rq with ?a bound)."""
@@ -34,6 +35,28 @@ class SceneFacts:
         if found is None:
             found = self._touching[obj] = frozenset(row["b"].value for row in
                                                     run_plan("touching", self.index, a=Lit(obj)))
+        return found
+
+    def touching_their_support(self) -> frozenset[str]:
+        """The objects that touch the object they rest on."""
+        return frozenset().union(*self.resting_and_touching("T").values())
+
+    def resting_and_touching(self, relation: str | None) -> dict[str, frozenset[str]]:
+        """Per object on which something rests, the objects resting on it that touch it (``relation`` "T"), that do
+        not ("N") or all of them (None), read once per relation; an object with none is left out."""
+        key = ("resting on", relation)
+        found = self._derived.get(key)
+        if found is None:
+            found = {}
+            for support, resting in self.resting_on.items():
+                kept = frozenset(resting)
+                if relation == "T":
+                    kept &= self.touching(support)
+                elif relation == "N":
+                    kept -= self.touching(support)
+                if kept:
+                    found[support] = kept
+            self._derived[key] = found
         return found
 
     def subgraphs(self, main: str) -> tuple[Subgraph, ...] | None:

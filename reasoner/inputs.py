@@ -31,6 +31,14 @@ def shown(value) -> str:
     return text if len(text) <= SHOWN else f"{text[:SHOWN // 2]}...{text[-SHOWN // 3:]}"
 
 
+def listed(first, total: int) -> str:
+    """Names as a message lists them: the ``first`` few given, then how many more of ``total`` there are
+    ("a, b, c and 767 more")."""
+    first = list(first)
+    more = total - len(first)
+    return ", ".join(first) + (f" and {more:,} more" if more > 0 else "")
+
+
 def first_line(reason) -> str:
     """The first line of an error's message (or of any text), or the error's type name when it has none."""
     lines = str(reason).strip().splitlines()

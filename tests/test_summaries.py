@@ -2,7 +2,9 @@
 they count what the listed entries hold, on scenes with and without a selection and with object knowledge, and
 analyse_all hands out one main at a time."""
 
+import dataclasses
 import random
+import re
 from collections.abc import Iterator
 from itertools import groupby
 
@@ -10,12 +12,46 @@ import pytest
 
 from conftest import SCENES, build_scene
 from reasoner.analysis import analyse, analyse_all, summarise
+from reasoner.object_knowledge import has_knowledge
 from reasoner.results import AnalysisSummary, summarise_entries
 from reasoner.scene import read_scene
 
 
-def _counted_from_entries(analysis):
-    return tuple(summarise_entries(list(group)) for _, group in groupby(analysis.actions, key=lambda e: e.action))
+# a reason that no object can fill a role resting on a role tried over the scene, naming that role's object
+NOBODY_RESTING = re.compile(r"^binding: no object in the scene can be the .+? of .+?: it must be an object resting "
+                            r"on the (?P<role>.+?) (?P<object>[^ ]+)(?= and |$)")
+
+
+def _counted_from_entries(kb, scene, analysis):
+    """What a summary says, made from the listed entries as docs/reasoning.md says a summary groups them: the reasons
+    that no object rests on a tried role's object as one reason naming the role, when they are two or more, but in an
+    action that the scene's object knowledge judges binding by binding."""
+    summaries = (summarise_entries(list(group)) for _, group in groupby(analysis.actions, key=lambda e: e.action))
+    return tuple(summary if kb.action(summary.action).knowledge and has_knowledge(scene) else _grouped(summary)
+                 for summary in summaries)
+
+
+def _grouped(summary):
+    groups: dict[str, list] = {}  # the reason with the object left out -> the reasons it stands for, in order
+    for reason, count in summary.denials:
+        groups.setdefault(_key(reason), []).append((reason, count))
+    denials = []
+    for key, members in groups.items():
+        if len(members) == 1:
+            denials.append(members[0])
+            continue
+        found = [NOBODY_RESTING.match(reason) for reason, _ in members]
+        objects = sorted(match["object"] for match in found)
+        more = f" and {len(objects) - 3:,} more" if len(objects) > 3 else ""
+        denials.append((f"{key} (the {found[0]['role']} being any of {len(objects):,} objects: "
+                        f"{', '.join(objects[:3])}{more})", sum(count for _, count in members)))
+    return dataclasses.replace(summary, denials=tuple(denials))
+
+
+def _key(reason):
+    """A reason with the object of the tried role left out, when it is a reason of NOBODY_RESTING."""
+    found = NOBODY_RESTING.match(reason)
+    return reason if found is None else reason.replace(f"the {found['role']} {found['object']}", f"the {found['role']}")
 
 
 @pytest.mark.parametrize("name", ["scene1.json", "scene2.json", "scene3.json", "knowledge/kitchen.json"])
@@ -25,11 +61,11 @@ def test_a_summary_counts_what_the_entries_list(kb, name):
         if main == scene.hand:
             continue
         summary = summarise(kb, scene, main)
-        assert summary.actions == _counted_from_entries(analyse(kb, scene, main)), main
+        assert summary.actions == _counted_from_entries(kb, scene, analyse(kb, scene, main)), main
         assert [s.action for s in summary.actions] == [a.id for a in kb.actions]
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(6))
 def test_a_summary_counts_what_the_entries_list_on_stacks(kb, seed):
     # many objects on one support (counted once per support), objects on the main, a second object on nothing, and
     # side contacts with supports: every case in which the candidates of a role fare alike or not
@@ -40,13 +76,13 @@ def test_a_summary_counts_what_the_entries_list_on_stacks(kb, seed):
     touching = {tuple(sorted(rng.sample(sorted(on), 2))) for _ in range(25)}
     scene = build_scene(on, sorted(touching))
     for main in sorted(on):
-        assert summarise(kb, scene, main).actions == _counted_from_entries(analyse(kb, scene, main)), main
+        assert summarise(kb, scene, main).actions == _counted_from_entries(kb, scene, analyse(kb, scene, main)), main
 
 
 def test_a_summary_with_a_selection_counts_alike(kb, paper_scenes):
     scene = paper_scenes["scene2.json"]
     summary = summarise(kb, scene, "apple", "yellow_pedestal", "blue_plate")
-    assert summary.actions == _counted_from_entries(analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate"))
+    assert summary.actions == _counted_from_entries(kb, scene, analyse(kb, scene, "apple", "yellow_pedestal", "blue_plate"))
 
 
 def test_the_counts_of_a_small_scene(kb):
@@ -62,6 +98,20 @@ def test_the_counts_of_a_small_scene(kb):
     cut = by_action["cut"]
     assert (cut.verdict, cut.bindings, cut.permitted, len(cut.denials)) == ("denied", 1, 0, 2)
     assert all(count == 1 for _, count in cut.denials)
+
+
+def test_a_summary_gives_one_reason_for_the_candidates_no_object_rests_on(kb):
+    # pipetting tries its container over the scene; its load must rest on the container, touch it and not touch the
+    # main m: the box has one (l2; l1 touches m), nothing rests on l1, l2 and x
+    scene = build_scene({"table": None, "m": "table", "box": "table", "l1": "box", "l2": "box", "x": "table"},
+                        [("m", "l1")])
+    pipetting = next(s for s in summarise(kb, scene, "m").actions if s.action == "pipetting")
+    assert pipetting.bindings == 4  # (box, l2) and the three containers without a load
+    nobody = ("binding: no object in the scene can be the load of pipetting: it must be an object resting on the "
+              "container and touching the container and not touching the main m (the container being any of 3 "
+              "objects: l1, l2, x)")
+    assert dict(pipetting.denials)[nobody] == 3
+    assert not any("container l1" in reason or "container x" in reason for reason, _ in pipetting.denials)
 
 
 def test_analyse_all_hands_out_one_main_at_a_time(kb, paper_scenes):
