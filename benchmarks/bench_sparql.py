@@ -5,8 +5,8 @@ queries on both engines.
 
 1. Each example query of ``queries/examples/`` as ``afford sparql`` runs it (knowledge base cached, the full graph
    built, the query run, its answer written as CSV), in a fresh process, on a table with n objects in touching
-   pairs: the time of the whole process, of building the graph and of the query, the triples of the graph and the
-   process's peak memory, for the compact graph in Oxigraph (the default) and, as the baseline, for the graph of
+   pairs: the time of the whole process (``afford sparql ... --format csv`` itself), of building the graph and of
+   the query, the triples of the graph and the process's peak memory, for the compact graph in Oxigraph (the default) and, as the baseline, for the graph of
    every binding in rdflib's store and engine (``afford sparql`` before issue 11; ended after ``--limit`` seconds,
    by default only for the sizes it finishes in minutes).
 2. The rule queries that read a new scene's facts (``scene_objects``, ``touching``, ``topology``, for every object):
@@ -67,7 +67,10 @@ def pairs_scene(n: int) -> dict:
 
 
 def fresh_run(scene: Path, query: Path, engine: str, limit: float, shape: str = "compact") -> dict | None:
-    """The figures of one fresh process, with its wall time; None when it ran past ``limit`` seconds."""
+    """The figures of one fresh process (the graph's build and query times, its triples and rows, its wall time and
+    peak memory); for the default engine and shape the wall time and peak memory are those of ``afford sparql``
+    itself in another fresh process (the first process also counts the graph's triples, which the command does not
+    do). None when it ran past ``limit`` seconds."""
     start = time.perf_counter()
     try:
         done = subprocess.run([sys.executable, "-c", RUN, str(scene), str(query), engine, shape], capture_output=True,
@@ -76,6 +79,16 @@ def fresh_run(scene: Path, query: Path, engine: str, limit: float, shape: str = 
         return None
     figures = json.loads(done.stdout)
     figures["wall"] = time.perf_counter() - start
+    if engine == "oxigraph" and shape == "compact":
+        start = time.perf_counter()
+        command = subprocess.Popen([sys.executable, "-m", "reasoner.cli", "sparql", str(scene), str(query), "--format",
+                                    "csv"], stdout=subprocess.DEVNULL, cwd=ROOT)
+        _, status, usage = os.wait4(command.pid, 0)
+        figures["wall"] = time.perf_counter() - start
+        figures["peak_mb"] = usage.ru_maxrss / 1024
+        command.returncode = os.waitstatus_to_exitcode(status)
+        if command.returncode:
+            raise SystemExit(f"afford sparql {scene} {query} exited with {command.returncode}")
     return figures
 
 

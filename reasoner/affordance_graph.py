@@ -3,25 +3,26 @@ user's own SPARQL query can ask, say, which objects afford grasping.
 
 The graph grows with what it says: one aff:Affordance per main object and action, with its verdict over all the
 bindings of the action's roles, the bindings under which it is permitted (aff:permittedBinding, each an aff:Binding
-with its role assignments, the main and the hand left out) and the reasons of the others grouped (aff:hasDenial: one aff:Denial per reason, with the
-number of bindings that fail for it). Role assignments are shared: one node per role and object of the scene.
-A permitted binding of an action that object knowledge decided carries what held (aff:knowledgeUsed, in words).
-Every binding with its own verdict, reasons and bound movement primitives (aff:hasBinding) on request
-(``all_bindings``), and the affordances of one main only with ``main``."""
+with its role assignments, the main and the hand left out, one node per action and role assignments shared by the
+affordances of every main) and the reasons of the others grouped (aff:hasDenial: one aff:Denial per reason, with
+the number of bindings that fail for it). Role assignments are shared: one node per role and object of the scene.
+A permitted binding of an action that object knowledge decided is the affordance's own and carries what held
+(aff:knowledgeUsed, in words). Every binding with its own verdict, reasons and bound movement primitives
+(aff:hasBinding) on request (``all_bindings``), and the affordances of one main only with ``main``."""
 
 from __future__ import annotations
 
-from itertools import chain, groupby
+from itertools import chain, groupby, repeat
 from typing import Iterable, Iterator
 
 from rdflib import Graph, Namespace
 from rdflib.namespace import RDF, RDFS
 
-from .analysis import Analysis, analyse, analyse_all, check_arguments
+from .analysis import Analysis, AnalysisSummary, analyse, analyse_all, check_arguments, summarise
 from .engine import OXIGRAPH_TERMS, RDFLIB_TERMS, Terms, new_graph
 from .knowledge import KnowledgeBase
 from .object_knowledge import has_knowledge, knowledge_graph
-from .results import ActionVerdict, summary_verdict
+from .results import ActionVerdict
 from .scene import Scene, scene_namespace, scene_node, scene_statements
 from .vocabulary import AFF, FIXED_KINDS, PERMITTED
 
@@ -29,50 +30,54 @@ from .vocabulary import AFF, FIXED_KINDS, PERMITTED
 SHARED_ROLES = tuple(FIXED_KINDS)
 
 
-def affordance_triples(kb: KnowledgeBase, scene: Scene, analyses: Iterable[Analysis], all_bindings: bool = False,
-                       terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
-    """The triples asserting the verdicts of ``analyses`` (see the module's text), made of ``terms`` (rdflib's by
-    default): per main and action an aff:Affordance ``<scene>#affordance/<main>/<action>`` with aff:ofAction,
-    aff:actionId, aff:forMain, aff:affordanceInScene, aff:hasVerdict (the summary), aff:bindingCount,
-    aff:permittedBinding (``.../binding/<n>``, the n-th binding judged) and aff:hasDenial (``.../denial/<k>``,
-    aff:reason and aff:deniedBindings); with ``all_bindings`` also aff:hasBinding for every binding, each with
-    aff:hasVerdict, aff:reason and, when permitted, one aff:BoundStep per movement primitive."""
+def affordance_triples(kb: KnowledgeBase, scene: Scene, summaries: Iterable[AnalysisSummary],
+                       analyses: Iterable[Analysis] | None = None, terms: Terms = RDFLIB_TERMS) -> Iterator[tuple]:
+    """The triples asserting the verdicts of ``summaries`` (their permitted bindings listed: reasoner.analysis.
+    summarise with ``list_permitted``; see the module's text), made of ``terms`` (rdflib's by default): per main and
+    action an aff:Affordance ``<scene>#affordance/<main>/<action>`` with aff:ofAction, aff:actionId, aff:forMain,
+    aff:affordanceInScene, aff:hasVerdict (the summary), aff:bindingCount, aff:permittedBinding
+    (``<scene>#binding/<action>/<role>/<object>/...``, or ``<affordance>/binding/<n>``, the n-th binding judged, for
+    one that object knowledge decided) and aff:hasDenial (``.../denial/<k>``, aff:reason and aff:deniedBindings).
+    With ``analyses`` (the same mains' analyses, in the same order) also aff:hasBinding for every binding
+    (``<affordance>/binding/<n>``), each with its role assignments, aff:hasVerdict, aff:reason and, when permitted,
+    one aff:BoundStep per movement primitive."""
     ns = str(scene_namespace(scene.name))
     scene_iri = terms.iri(str(scene_node(scene.name)))
     a, label, aff = terms.iri(str(RDF.type)), terms.iri(str(RDFS.label)), terms.aff
     assigned: dict[tuple[str, str], object] = {}  # the role assignments asserted so far
-    for analysis in analyses:
-        main = terms.iri(ns + analysis.main)
-        for action_id, group in groupby(analysis.actions, key=lambda entry: entry.action):
-            entries = list(group)
-            action = kb.action(action_id)
-            name = f"{ns}affordance/{analysis.main}/{action_id}"
+    shared: dict[tuple, object] = {}  # the permitted bindings asserted so far, by action and role assignments
+    for summary, analysis in zip(summaries, repeat(None) if analyses is None else analyses):
+        main = terms.iri(ns + summary.main)
+        listed = None if analysis is None else groupby(analysis.actions, key=lambda entry: entry.action)
+        for counted in summary.actions:
+            action = kb.action(counted.action)
+            name = f"{ns}affordance/{summary.main}/{counted.action}"
             node = terms.iri(name)
-            verdict = summary_verdict(entries)
             yield node, a, aff("Affordance")
-            yield node, label, terms.text(f"{entries[0].label} of {analysis.main}: {verdict}")
+            yield node, label, terms.text(f"{counted.label} of {summary.main}: {counted.verdict}")
             yield node, aff("ofAction"), terms.iri(action.iri)
-            yield node, aff("actionId"), terms.text(action_id)
+            yield node, aff("actionId"), terms.text(counted.action)
             yield node, aff("forMain"), main
             yield node, aff("affordanceInScene"), scene_iri
-            yield node, aff("hasVerdict"), aff(verdict)
-            yield node, aff("bindingCount"), terms.count(len(entries))
-            denials: dict[str, int] = {}  # reason -> bindings failing for it, in the order first met
-            for number, entry in enumerate(entries, 1):
-                binding = f"{name}/binding/{number}"
-                binding_node = terms.iri(binding)
-                permitted = entry.verdict == PERMITTED
-                for reason in dict.fromkeys(entry.reasons):
-                    denials[reason] = denials.get(reason, 0) + 1
-                if permitted:
-                    yield node, aff("permittedBinding"), binding_node
-                if all_bindings:
-                    yield node, aff("hasBinding"), binding_node
-                if permitted or all_bindings:
-                    yield from _binding_triples(binding_node, entry, ns, assigned, terms)
-                if all_bindings:
-                    yield from _judged_binding_triples(binding, entry, action, ns, terms)
-            for number, (reason, count) in enumerate(denials.items(), 1):
+            yield node, aff("hasVerdict"), aff(counted.verdict)
+            yield node, aff("bindingCount"), terms.count(counted.bindings)
+            for permitted in counted.permitted_bindings:
+                if permitted.knowledge:  # the affordance's own: the knowledge that held is about its main
+                    binding = terms.iri(f"{name}/binding/{permitted.index}")
+                    yield from _binding_triples(binding, permitted.bindings, permitted.knowledge, ns, assigned, terms)
+                else:
+                    binding = yield from _shared_binding(counted.action, permitted.bindings, ns, shared, assigned,
+                                                         terms)
+                yield node, aff("permittedBinding"), binding
+            if listed is not None:
+                for number, entry in enumerate(next(listed)[1], 1):
+                    judged = f"{name}/binding/{number}"
+                    yield node, aff("hasBinding"), terms.iri(judged)
+                    if not (entry.verdict == PERMITTED and entry.knowledge):  # else asserted above
+                        yield from _binding_triples(terms.iri(judged), entry.bindings, entry.knowledge, ns, assigned,
+                                                    terms)
+                    yield from _judged_binding_triples(judged, entry, action, ns, terms)
+            for number, (reason, count) in enumerate(counted.denials, 1):
                 denial = terms.iri(f"{name}/denial/{number}")
                 yield node, aff("hasDenial"), denial
                 yield denial, a, aff("Denial")
@@ -80,12 +85,27 @@ def affordance_triples(kb: KnowledgeBase, scene: Scene, analyses: Iterable[Analy
                 yield denial, aff("deniedBindings"), terms.count(count)
 
 
-def _binding_triples(binding, entry: ActionVerdict, ns: str, assigned: dict, terms: Terms) -> Iterator[tuple]:
+def _shared_binding(action: str, bindings: dict[str, str], ns: str, shared: dict, assigned: dict, terms: Terms):
+    """The node of a permitted binding that object knowledge did not decide, ``<scene>#binding/<action>/<role>/
+    <object>/...`` (its role assignments, sorted by role, the main and the hand left out): one per action and role
+    assignments, shared by the affordances of every main permitted under it, its triples yielded the first time
+    (a generator's return value)."""
+    roles = tuple((role, obj) for role, obj in sorted(bindings.items()) if role not in SHARED_ROLES)
+    node = shared.get((action, roles))
+    if node is None:
+        node = shared[action, roles] = terms.iri(f"{ns}binding/{action}" + "".join(f"/{r}/{o}" for r, o in roles))
+        yield from _binding_triples(node, bindings, (), ns, assigned, terms)
+    return node
+
+
+def _binding_triples(binding, bindings: dict[str, str], knowledge: tuple[str, ...], ns: str, assigned: dict,
+                     terms: Terms) -> Iterator[tuple]:
     """A binding and its role assignments (``<scene>#role/<role>/<object>``, asserted once per scene), but for the
-    main and the hand, which every binding of an affordance shares (its aff:forMain, the scene's aff:Hand)."""
+    main and the hand, which every binding of an affordance shares (its aff:forMain, the scene's aff:Hand), and the
+    object ``knowledge`` that held for it (aff:knowledgeUsed: reasoner.object_knowledge)."""
     aff = terms.aff
     yield binding, terms.iri(str(RDF.type)), aff("Binding")
-    for role, obj in sorted(entry.bindings.items()):
+    for role, obj in sorted(bindings.items()):
         if role in SHARED_ROLES:
             continue
         assignment = assigned.get((role, obj))
@@ -95,7 +115,7 @@ def _binding_triples(binding, entry: ActionVerdict, ns: str, assigned: dict, ter
             yield assignment, aff("assignedRole"), aff(role)
             yield assignment, aff("assignedObject"), terms.iri(ns + obj)
         yield binding, aff("hasRoleAssignment"), assignment
-    for text in entry.knowledge:  # what object knowledge contributed (reasoner.object_knowledge)
+    for text in knowledge:
         yield binding, aff("knowledgeUsed"), terms.text(text)
 
 
@@ -114,13 +134,6 @@ def _judged_binding_triples(binding: str, entry: ActionVerdict, action, ns: str,
         if primitive.object is not None:
             yield step, aff("boundObject"), terms.iri(ns + primitive.object)
         yield node, aff("hasBoundStep"), step
-
-
-def add_affordances(graph: Graph, kb: KnowledgeBase, scene: Scene, analyses: Iterable[Analysis],
-                    all_bindings: bool = False) -> Graph:
-    """Assert the verdicts of ``analyses`` in ``graph`` (see :func:`affordance_triples`); return the graph."""
-    graph.addN([(s, p, o, graph) for s, p, o in affordance_triples(kb, scene, analyses, all_bindings)])
-    return graph
 
 
 def full_graph(kb: KnowledgeBase, scene: Scene, engine: str = "oxigraph", main: str | None = None,
@@ -150,12 +163,17 @@ def scene_triples(kb: KnowledgeBase, scene: Scene, main: str | None, all_binding
     nodes named from ``blank_prefix``) and its affordances', without the ontology's, made of ``terms`` (the
     arguments checked and the scene analysed first)."""
     check_arguments(kb, scene)
-    analyses = analyse_all(kb, scene) if main is None else (analyse(kb, scene, main),)
+    if main is None:
+        summaries = analyse_all(kb, scene, summarised=True, list_permitted=True)
+        analyses = analyse_all(kb, scene) if all_bindings else None
+    else:
+        summaries = (summarise(kb, scene, main, list_permitted=True),)
+        analyses = (analyse(kb, scene, main),) if all_bindings else None
     scene_part = scene_statements(scene, terms)
     if has_knowledge(scene):
         knowledge = knowledge_graph(kb, scene, blank_prefix)
         scene_part = chain(scene_part, (tuple(terms.convert(term) for term in triple) for triple in knowledge))
-    return chain(scene_part, affordance_triples(kb, scene, analyses, all_bindings, terms))
+    return chain(scene_part, affordance_triples(kb, scene, summaries, analyses, terms))
 
 
 def graph_namespaces(scene: Scene) -> tuple[tuple[str, Namespace], ...]:

@@ -41,12 +41,14 @@ def analyse(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = No
 
 
 def summarise(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None = None,
-              secondary: str | None = None, *, categories_from_labels: bool = False) -> AnalysisSummary:
+              secondary: str | None = None, *, categories_from_labels: bool = False,
+              list_permitted: bool = False) -> AnalysisSummary:
     """What :func:`analyse` decides, with the bindings of each action counted rather than listed (reasoner.rules.tally:
-    the roles tried over the scene are not bound one by one where their candidates fare alike). The same arguments
-    and errors as :func:`analyse`."""
+    the roles tried over the scene are not bound one by one where their candidates fare alike; some reasons grouped,
+    docs/reasoning.md); with ``list_permitted``, each action's permitted bindings listed too (its
+    ``permitted_bindings``). The same arguments and errors as :func:`analyse`."""
     facts, selection, knowledge = _prepared(kb, scene, main, primary, secondary, categories_from_labels)
-    summaries = tuple(tally(action, facts, selection, knowledge) for action in kb.actions)
+    summaries = tuple(tally(action, facts, selection, knowledge, list_permitted) for action in kb.actions)
     return AnalysisSummary(scene.name, main, facts.support.get(main), facts.subgraphs(main) or (), summaries,
                            () if knowledge is None else knowledge.notes)
 
@@ -63,14 +65,16 @@ def _prepared(kb: KnowledgeBase, scene: Scene, main: str, primary: str | None, s
     return scene_facts(scene), selection, knowledge
 
 
-def analyse_all(kb: KnowledgeBase, scene: Scene, *, summarised: bool = False,
-                categories_from_labels: bool = False) -> Iterator[Analysis] | Iterator[AnalysisSummary]:
+def analyse_all(kb: KnowledgeBase, scene: Scene, *, summarised: bool = False, categories_from_labels: bool = False,
+                list_permitted: bool = False) -> Iterator[Analysis] | Iterator[AnalysisSummary]:
     """Analyse every object of the scene (the hand excepted) as main, with no primary or secondary given, one main
-    after the other as the result is iterated; with ``summarised``, each as :func:`summarise` does. The arguments
-    are checked at the call."""
+    after the other as the result is iterated; with ``summarised``, each as :func:`summarise` does (with
+    ``list_permitted`` too, the permitted bindings listed). The arguments are checked at the call."""
     check_arguments(kb, scene)
-    judge = summarise if summarised else analyse
-    return (judge(kb, scene, main, categories_from_labels=categories_from_labels)
+    if summarised:
+        return (summarise(kb, scene, main, categories_from_labels=categories_from_labels,
+                          list_permitted=list_permitted) for main in scene_facts(scene).objects)
+    return (analyse(kb, scene, main, categories_from_labels=categories_from_labels)
             for main in scene_facts(scene).objects)
 
 

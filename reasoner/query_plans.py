@@ -23,7 +23,7 @@ from rdflib.plugins.sparql.algebra import translateGroupGraphPattern
 from rdflib.plugins.sparql.parserutils import CompValue
 
 from .engine import Terms
-from .queries import prepared
+from .algebra_cache import query_algebra
 
 XSD = "http://www.w3.org/2001/XMLSchema#"
 STRING, BOOLEAN, INTEGER = XSD + "string", XSD + "boolean", XSD + "integer"
@@ -98,8 +98,9 @@ def plan_term(term):
 
 @lru_cache(maxsize=None)
 def compiled(name: str) -> tuple[Plan, tuple[str, ...]]:
-    """The plan of the shipped query ``queries/<name>.rq`` and its projected variables, compiled once."""
-    algebra = prepared(name).algebra
+    """The plan of the shipped query ``queries/<name>.rq`` and its projected variables, compiled once (its algebra
+    parsed once per machine: reasoner.algebra_cache)."""
+    algebra = query_algebra(name)
     if algebra.name != "SelectQuery":
         raise ValueError(f"query {name}: only select queries are compiled, not {algebra.name}")
     node = algebra.p

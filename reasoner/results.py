@@ -98,10 +98,29 @@ def summary_of_counts(counts: Mapping[str, int]) -> str:
 
 
 @dataclass(frozen=True)
+class PermittedBinding:
+    """A binding under which an action is permitted, as a summary lists it: the roles' objects, the object knowledge
+    that held (in words; empty where none decided it) and its place among the bindings judged (from 1, the order of
+    an Analysis's entries)."""
+
+    bindings: dict[str, str]
+    knowledge: tuple[str, ...]
+    index: int
+
+    def to_dict(self) -> dict:
+        """The JSON form: bindings, knowledge (only where some was used), index."""
+        data = {"bindings": dict(self.bindings), "index": self.index}
+        if self.knowledge:
+            data["knowledge"] = list(self.knowledge)
+        return data
+
+
+@dataclass(frozen=True)
 class ActionSummary:
     """The verdicts on one action over all the bindings of its roles, counted, not listed: the summary verdict, how
     many bindings were judged, how many are permitted and how many need knowledge, and each reason against the others
-    with the number of bindings it holds for, in the order the reasons first come."""
+    with the number of bindings it holds for, in the order the reasons first come; the permitted bindings themselves
+    when they were asked for (``permitted_bindings``: reasoner.analysis.summarise)."""
 
     action: str
     label: str
@@ -110,12 +129,17 @@ class ActionSummary:
     permitted: int
     needs_knowledge: int
     denials: tuple[tuple[str, int], ...]
+    permitted_bindings: tuple[PermittedBinding, ...] = ()
 
     def to_dict(self) -> dict:
-        """The JSON form: action, label, verdict, the counts, and the denials as {reason, bindings}."""
-        return {"action": self.action, "label": self.label, "verdict": self.verdict, "bindings": self.bindings,
+        """The JSON form: action, label, verdict, the counts, the denials as {reason, bindings}, and the permitted
+        bindings where they were listed."""
+        data = {"action": self.action, "label": self.label, "verdict": self.verdict, "bindings": self.bindings,
                 "permitted": self.permitted, "needs_knowledge": self.needs_knowledge,
                 "denials": [{"reason": reason, "bindings": count} for reason, count in self.denials]}
+        if self.permitted_bindings:
+            data["permitted_bindings"] = [binding.to_dict() for binding in self.permitted_bindings]
+        return data
 
 
 def summarise_entries(entries: Sequence[ActionVerdict]) -> ActionSummary:

@@ -16,7 +16,7 @@ from .bindings import binding_order, candidate_set, candidates, counted, derived
 from .facts import SceneFacts
 from .inputs import listed
 from .model import ActionDefinition, RoleBinding
-from .results import ActionSummary, ActionVerdict, bound_primitives, summary_of_counts
+from .results import ActionSummary, ActionVerdict, PermittedBinding, bound_primitives, summary_of_counts
 from .topology import topology_failures
 from .vocabulary import DENIED, INDEPENDENT_KINDS, NEEDS_KNOWLEDGE, PERMITTED
 
@@ -81,26 +81,32 @@ def evaluate(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     return results
 
 
-def tally(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str], knowledge=None) -> ActionSummary:
+def tally(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str], knowledge=None,
+          listing: bool = False) -> ActionSummary:
     """The verdicts :func:`evaluate` gives, counted: how many bindings each verdict has and how many each reason
-    denies. The candidates of a role tried last are counted, not bound one by one, when they all fare alike (as
-    they do unless object knowledge judges each binding)."""
+    denies (reasons grouped as docs/reasoning.md, "Binding roles", says). The candidates of a role tried last are
+    counted, not bound one by one, when they all fare alike (as they do unless object knowledge judges each
+    binding). With ``listing``, the permitted bindings are listed too (an action that can be permitted is then judged
+    binding by binding, as :func:`evaluate` does; the others are counted)."""
     verdicts = {PERMITTED: 0, DENIED: 0, NEEDS_KNOWLEDGE: 0}
     denials: dict[str, int] = {}
+    permitted: list[PermittedBinding] = []
 
     def judged(bindings: dict[str, str], reasons: list[str], count: int) -> None:
-        verdict, reasons, _ = _judgement(action, bindings, reasons, knowledge)
+        verdict, reasons, held = _judgement(action, bindings, reasons, knowledge)
+        if listing and verdict == PERMITTED:  # judged one by one (count 1): see _descend
+            permitted.append(PermittedBinding(bindings.copy(), held, sum(verdicts.values()) + 1))
         verdicts[verdict] += count
         for reason in dict.fromkeys(reasons):
             denials[reason] = denials.get(reason, 0) + count
 
-    _descend(action, facts, selection, knowledge, judged, collapse=True)
+    _descend(action, facts, selection, knowledge, judged, collapse=True, listing=listing)
     return ActionSummary(action.id, action.label, summary_of_counts(verdicts), sum(verdicts.values()),
-                         verdicts[PERMITTED], verdicts[NEEDS_KNOWLEDGE], tuple(denials.items()))
+                         verdicts[PERMITTED], verdicts[NEEDS_KNOWLEDGE], tuple(denials.items()), tuple(permitted))
 
 
 def _descend(action: ActionDefinition, facts: SceneFacts, selection: dict[str, str], knowledge,
-             judged: Callable[[dict[str, str], list[str], int], None], collapse: bool) -> None:
+             judged: Callable[[dict[str, str], list[str], int], None], collapse: bool, listing: bool = False) -> None:
     """Bind the roles of ``action`` one after the other (see :func:`plan`), checking the precondition cells and the
     distinctness of two roles as soon as both are bound (so the work shared by many candidates is done once), and
     hand each binding with the reasons against it to ``judged`` (with ``count`` 1). With ``collapse``, bindings the
@@ -109,12 +115,14 @@ def _descend(action: ActionDefinition, facts: SceneFacts, selection: dict[str, s
     later roles are all its support that rest on one support and fare alike against it (:func:`_alike`), and the
     candidates of a role whose one later role rests on it, counted from set sizes in two groups: those for which
     some object can fill the later role and those for which none can (:func:`_resting`: one denial, whose reason
-    names the role rather than each object)."""
+    names the role rather than each object). With ``listing`` too, an action whose bindings can be permitted (no
+    topology fails, no knowledge is needed) is not collapsed: every permitted binding comes on its own."""
     levels = plan(action, frozenset(selection))
     main, last = selection["main"], len(levels) - 1
     topology = topology_failures(action.label, action.topologies, main, facts.support.get(main),
                                  facts.subgraphs(main))
-    collapse = collapse and not (action.knowledge and knowledge is not None)
+    collapse = (collapse and not (action.knowledge and knowledge is not None)
+                and not (listing and not topology and not action.knowledge))
     bindings: dict[str, str] = {}  # the roles bound so far (an unbound role is absent)
 
     def descend(index: int, failures: list[str], weight: int) -> None:

@@ -10,7 +10,7 @@ from rdflib.namespace import RDF
 
 from conftest import ROOT, SCENES
 from reasoner.affordance_graph import full_graph
-from reasoner.analysis import analyse_all
+from reasoner.analysis import analyse_all, summarise
 from reasoner.cli import main as afford
 from reasoner.errors import SelectionError
 from reasoner.scene import read_scene, scene_namespace
@@ -49,7 +49,7 @@ def test_one_affordance_per_main_and_action_with_its_verdict_over_all_bindings(k
 
 def test_the_permitted_bindings_are_the_permitted_entries_with_their_roles_but_main_and_hand(scene2):
     scene, analyses, graph, _ = scene2
-    permitted = 0
+    permitted, distinct = 0, set()
     for analysis in analyses:
         for action in {entry.action for entry in analysis.actions}:
             node = _affordance(scene, analysis.main, action)
@@ -58,19 +58,33 @@ def test_the_permitted_bindings_are_the_permitted_entries_with_their_roles_but_m
             found = sorted(sorted(_roles(graph, b).items()) for b in graph.objects(node, AFF.permittedBinding))
             assert found == expected, (analysis.main, action)
             permitted += len(found)
-    assert permitted > 20 and len(set(graph.subjects(RDF.type, AFF.Binding))) == permitted
+            distinct |= {(action, tuple(roles)) for roles in found}
+    # one node per action and role assignments, shared by the mains permitted under it
+    assert permitted > len(distinct) > 20 and len(set(graph.subjects(RDF.type, AFF.Binding))) == len(distinct)
     assert not set(graph.subjects(RDF.type, AFF.BoundStep)) and not set(graph.subject_objects(AFF.hasBinding))
 
 
-def test_denials_group_the_reasons_of_the_other_bindings_with_their_counts(scene2):
+def test_a_permitted_binding_is_named_by_its_action_and_role_assignments(kb):
+    scene = read_scene(SCENES / "scene2.json")
+    graph = full_graph(kb, scene, engine="rdflib")
+    ns = scene_namespace(scene.name)
+    binding = ns["binding/put_on_top/main_support/green_plate/secondary/blue_plate/secondary_support/board"]
+    assert (_affordance(scene, "apple", "put_on_top"), AFF.permittedBinding, binding) in graph
+    assert _roles(graph, binding) == {"main_support": "green_plate", "secondary": "blue_plate",
+                                      "secondary_support": "board"}
+
+
+def test_denials_group_the_reasons_of_the_other_bindings_with_their_counts(kb, scene2):
     scene, analyses, graph, _ = scene2
     for analysis in analyses:
-        for action in {entry.action for entry in analysis.actions}:
-            expected = Counter(reason for entry in analysis.entries(action) for reason in set(entry.reasons))
-            node = _affordance(scene, analysis.main, action)
+        summary = summarise(kb, scene, analysis.main)  # its reasons grouped as tests/test_summaries.py checks
+        for action in summary.actions:
+            node = _affordance(scene, analysis.main, action.action)
             found = {str(graph.value(d, AFF.reason)): graph.value(d, AFF.deniedBindings).toPython()
                      for d in graph.objects(node, AFF.hasDenial)}
-            assert found == dict(expected), (analysis.main, action)
+            assert found == dict(action.denials), (analysis.main, action)
+            listed = Counter(reason for entry in analysis.entries(action.action) for reason in set(entry.reasons))
+            assert sum(found.values()) == sum(listed.values())  # grouped, the same bindings denied
     reasons = list(graph.objects(None, AFF.reason))
     assert len(reasons) == len(set(graph.subjects(RDF.type, AFF.Denial))) > 100
 

@@ -6,9 +6,11 @@ from collections import Counter
 
 import pytest
 from rdflib import Literal
+from rdflib.plugins.sparql.parserutils import CompValue
 
 from conftest import SCENES
-from reasoner import queries
+from reasoner import query_plans, queries
+from reasoner.algebra_cache import query_algebra
 from reasoner.query_plans import PLAN_TERMS, Lit, TripleIndex, compiled, plan_term, run_plan
 from reasoner.scene import SceneObject, make_scene, read_scene, scene_statements, scene_to_graph
 
@@ -68,3 +70,40 @@ def test_the_rows_come_in_the_querys_order():
 def test_a_query_beyond_the_plans_is_refused():
     with pytest.raises(ValueError, match="do not compile|no form"):
         compiled("actions")  # property paths (rdfs:subClassOf+)
+
+
+def _tree(node):
+    """An algebra tree with every node's name and class kept, for comparing two trees."""
+    if isinstance(node, CompValue):
+        return (type(node).__name__, node.name, tuple((key, _tree(value)) for key, value in node.items()))
+    if isinstance(node, (list, tuple)):
+        return (type(node).__name__, tuple(_tree(value) for value in node))
+    if isinstance(node, set):
+        return ("set", frozenset(_tree(value) for value in node))
+    if isinstance(node, dict):
+        return ("dict", tuple((_tree(key), _tree(value)) for key, value in node.items()))
+    return (type(node).__name__, node)
+
+
+@pytest.mark.parametrize("name", SCENE_QUERIES)
+def test_a_querys_algebra_is_read_back_from_the_cache_as_parsed(name, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    parsed = queries.prepared(name).algebra
+    assert _tree(query_algebra(name)) == _tree(parsed)  # parsed, and written
+    assert list((tmp_path / "affordances").glob(f"query-{name}.json"))
+    cached = query_algebra(name)
+    assert cached is not parsed and _tree(cached) == _tree(parsed)
+    # the plan compiled from the cached algebra answers as the shipped query does
+    index = TripleIndex(scene_statements(SCENES_TRIED[0], PLAN_TERMS))
+    plan = query_plans._pattern(cached.p)
+    assert [dict(row) for row in plan(index, {})] == run_plan(name, index)
+
+
+def test_a_damaged_cache_entry_is_parsed_afresh(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    query_algebra("touching")
+    entry = tmp_path / "affordances/query-touching.json"
+    entry.write_text(entry.read_text().replace('"a"', '"b"'))  # the digest no longer matches
+    assert _tree(query_algebra("touching")) == _tree(queries.prepared("touching").algebra)
+    entry.write_text("{}")
+    assert _tree(query_algebra("touching")) == _tree(queries.prepared("touching").algebra)

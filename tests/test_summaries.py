@@ -124,3 +124,21 @@ def test_analyse_all_hands_out_one_main_at_a_time(kb, paper_scenes):
     assert all(isinstance(summary, AnalysisSummary) for summary in summaries)
     assert [s.main for s in summaries] == [first.main] + [a.main for a in analyses]
     assert summaries == [summarise(kb, scene, s.main) for s in summaries]
+
+
+@pytest.mark.parametrize("name", ["scene1.json", "scene2.json", "knowledge/kitchen.json"])
+def test_a_summary_lists_the_permitted_bindings_when_asked(kb, name):
+    scene = read_scene(SCENES / name)
+    for main in scene.ids:
+        if main == scene.hand:
+            continue
+        listed, counted = summarise(kb, scene, main, list_permitted=True), summarise(kb, scene, main)
+        analysis = analyse(kb, scene, main)
+        for summary, plain in zip(listed.actions, counted.actions):
+            expected = [(entry.bindings, entry.knowledge, index) for index, entry in
+                        enumerate(analysis.entries(summary.action), 1) if entry.verdict == "permitted"]
+            assert [(b.bindings, b.knowledge, b.index) for b in summary.permitted_bindings] == expected, main
+            assert not plain.permitted_bindings
+            assert (summary.verdict, summary.bindings, summary.permitted, summary.needs_knowledge) == (
+                plain.verdict, plain.bindings, plain.permitted, plain.needs_knowledge)
+            assert sum(count for _, count in summary.denials) == sum(count for _, count in plain.denials)
