@@ -118,7 +118,7 @@ def perceive_views(views: Sequence[View], gravity=None, name: str = "scene",
     segment = np.concatenate(_fused_segments(results, cameras, params, fusion))
     world = np.concatenate([_moved(view.points, check_pose(view.pose)) for view in views])
     reference = np.linalg.inv(check_pose(views[0].pose))
-    groups = object_groups(_moved(world, reference), segment, params.min_object_points)
+    point_group = object_groups(_moved(world, reference), segment, params.min_object_points)
     labels = None
     if all(view.labels is not None for view in views):
         labels = np.concatenate([np.asarray(view.labels).reshape(-1) for view in views])
@@ -127,7 +127,7 @@ def perceive_views(views: Sequence[View], gravity=None, name: str = "scene",
         names.update(view.label_names or {})
     timings = {f"view {i + 1}": sum(result.timings.values()) for i, result in enumerate(results)}
     up = np.asarray(plane.normal) if gravity is None else world_up
-    fused = scene_of_groups(world, groups, labels, names or None, plane, up, name, params, timings, start)
+    fused = scene_of_groups(world, point_group, labels, names or None, plane, up, name, params, timings, start)
     ends = np.cumsum([len(view.points) for view in views])[:-1]
     return Fusion(scene=fused.scene, clouds=fused.clouds, ids=fused.ids,
                   point_labels=tuple(np.split(fused.point_labels, ends)), plane=plane, up=up, views=tuple(results),

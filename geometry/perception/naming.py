@@ -18,21 +18,21 @@ TABLE_ID = "table"
 
 
 
-def object_names(groups: list[np.ndarray], labels: np.ndarray | None,
-           label_names: Mapping[int, str] | None) -> tuple[list[str], list[str | None]]:
-    """Ids and labels of the table (first group) and the objects: from the label source, else table, segment_N."""
+def object_names(point_group: np.ndarray, count: int, labels: np.ndarray | None,
+                 label_names: Mapping[int, str] | None) -> tuple[list[str], list[str | None]]:
+    """Ids and labels of the table (group 0 of ``point_group``, the (N,) group of each point, -1 none) and the
+    objects (groups 1 to ``count`` - 1): from the label source (the label most of a group's points have, the
+    smallest of a tie), else table, segment_N."""
     if labels is None:
-        return [TABLE_ID] + [f"segment_{i}" for i in range(1, len(groups))], [None] * len(groups)
+        return [TABLE_ID] + [f"segment_{i}" for i in range(1, count)], [None] * count
+    majority = _majority_labels(point_group, count, labels)
     ids, names = [], []
-    for index, mask in enumerate(groups):
-        known = labels[mask]
-        known = known[known >= 0]
-        if len(known) == 0:
+    for index in range(count):
+        if index not in majority:
             ids.append(TABLE_ID if index == 0 else f"segment_{index}")
             names.append(None)
             continue
-        values, counts = np.unique(known, return_counts=True)
-        value = int(values[np.argmax(counts)])
+        value = majority[index]
         named = bool(label_names) and value in label_names
         label = _label_name(value, label_names[value]) if named else f"label_{value}"
         names.append(label)
@@ -43,6 +43,32 @@ def object_names(groups: list[np.ndarray], labels: np.ndarray | None,
         if seen[identifier] > 1:
             ids[index] = f"{identifier}_{seen[identifier]}"
     return ids, names
+
+
+#: Most (group, label) cells counted in one table; past it the pairs are counted by sorting them.
+DENSE_CELLS = 10_000_000
+
+
+def _majority_labels(point_group: np.ndarray, count: int, labels: np.ndarray) -> dict[int, int]:
+    """Per group that has labelled points, the label most of them have (the smallest of a tie), from one count of
+    the (group, label) pairs over all the points: a table of counts where the labels span a small range, else the
+    pairs sorted."""
+    known = (point_group >= 0) & (labels >= 0)
+    groups, values = point_group[known].astype(np.int64), labels[known].astype(np.int64)
+    if len(values) == 0:
+        return {}
+    low = int(values.min())
+    span = int(values.max()) - low + 1
+    if count * span <= DENSE_CELLS:
+        table = np.bincount(groups * span + values - low, minlength=count * span).reshape(count, span)
+        return {int(g): int(table[g].argmax()) + low for g in np.flatnonzero(table.sum(axis=1))}
+    keys, votes = np.unique(groups * span + values - low, return_counts=True)  # sorted by group, then label
+    majority: dict[int, tuple[int, int]] = {}  # group -> (its label, the points that have it)
+    for key, vote in zip(keys.tolist(), votes.tolist()):
+        group, value = divmod(key, span)
+        if group not in majority or vote > majority[group][1]:
+            majority[group] = (value + low, vote)
+    return {group: value for group, (value, _) in majority.items()}
 
 
 def _label_name(label: int, name: object) -> str:

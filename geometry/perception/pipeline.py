@@ -119,33 +119,31 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     segment, camera_plane = _segment(points, colors, params, timings)
 
     start = time.perf_counter()
-    groups = object_groups(points, segment, params.min_object_points)
+    point_group = object_groups(points, segment, params.min_object_points)
     out_points = points if pose is None else points @ pose[:3, :3].T + pose[:3, 3]
     plane = camera_plane if pose is None else camera_plane.transformed(pose)
     up = np.asarray(plane.normal) if up is None else up
-    return scene_of_groups(out_points, groups, labels, label_names, plane, up, name, params, timings, start)
+    return scene_of_groups(out_points, point_group, labels, label_names, plane, up, name, params, timings, start)
 
 
-def scene_of_groups(points: np.ndarray, groups: list[np.ndarray], labels: np.ndarray | None,
+def scene_of_groups(points: np.ndarray, point_group: np.ndarray, labels: np.ndarray | None,
                     label_names: Mapping[int, str] | None, plane: Plane, up: np.ndarray, name: str,
                     params: PerceptionParams, timings: dict[str, float], start: float) -> Perception:
-    """The Perception of ``points`` (N, 3, output frame) grouped into the table and the objects (``groups``: point
-    masks, table first, as ``object_groups`` gives them): names from the label source, clouds, touching and support
-    along ``up`` over ``plane`` (both in the output frame); ``start`` is when the grouping began (perf_counter)."""
-    ids, object_labels = object_names(groups, labels, label_names)
-    point_labels = np.full(len(points), -1)
-    sizes = []
-    for index, mask in enumerate(groups):
-        point_labels[mask] = index
-        sizes.append(int(np.count_nonzero(mask)))
-    # Many disjoint groups: the clouds from one sort of the labels rather than a pass over the points each (with a
-    # few groups the passes are faster).
-    if len(groups) > 8 and sum(sizes) == np.count_nonzero(point_labels >= 0):
-        order = np.argsort(point_labels.astype(np.int16 if len(groups) < 2**15 else np.int64), kind="stable")
-        ends = np.cumsum(sizes) + (len(points) - sum(sizes))  # the unlabelled points sort first
-        clouds = {ids[i]: points[order[end - size:end]] for i, (size, end) in enumerate(zip(sizes, ends))}
+    """The Perception of ``points`` (N, 3, output frame) grouped into the table and the objects (``point_group``:
+    (N,) the group of each point, 0 the table, 1, 2, ... the objects, -1 none, as ``object_groups`` gives it): names
+    from the label source, clouds, touching and support along ``up`` over ``plane`` (both in the output frame);
+    ``start`` is when the grouping began (perf_counter)."""
+    count = int(point_group.max(initial=0)) + 1
+    ids, object_labels = object_names(point_group, count, labels, label_names)
+    sizes = np.bincount(point_group + 1, minlength=count + 1)
+    # Many groups: the clouds from one sort of the groups rather than a pass over the points each (with a few
+    # groups the passes are faster).
+    if count > 8:
+        order = np.argsort(point_group.astype(np.int16 if count < 2**15 else np.int64), kind="stable")
+        ends = np.cumsum(sizes)  # the points of no group sort first
+        clouds = {ids[i]: points[order[ends[i]:ends[i + 1]]] for i in range(count)}
     else:
-        clouds = {ids[i]: points[mask] for i, mask in enumerate(groups)}
+        clouds = {ids[i]: points[point_group == i] for i in range(count)}
     timings["objects"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -157,7 +155,7 @@ def scene_of_groups(points: np.ndarray, groups: list[np.ndarray], labels: np.nda
     order = list(range(1, len(ids))) + [0]
     objects = [SceneObject(ids[i], object_labels[i], graph.support.get(ids[i])) for i in order]
     scene = make_scene(name, objects, graph.touching, source="perceive")
-    return Perception(scene=scene, clouds=clouds, ids=tuple(ids), point_labels=point_labels, plane=plane, up=up,
+    return Perception(scene=scene, clouds=clouds, ids=tuple(ids), point_labels=point_group, plane=plane, up=up,
                       timings=timings)
 
 
@@ -187,16 +185,20 @@ def _segment(points: np.ndarray, colors: np.ndarray | None, params: PerceptionPa
     return np.append(object_of_voxel, -1)[sv.voxel_of_point], camera_plane
 
 
-def object_groups(points: np.ndarray, segment: np.ndarray, min_points: int) -> list[np.ndarray]:
-    """The point masks of the table (first) and of each segment of at least ``min_points`` points, left to right
-    in the image (by the direction's x/z in the camera frame, then y/z)."""
+def object_groups(points: np.ndarray, segment: np.ndarray, min_points: int) -> np.ndarray:
+    """(N,) the group of each point: 0 the table (segment 0), then 1, 2, ... each segment of at least ``min_points``
+    points, left to right in the image (by the direction's x/z in the camera frame, then y/z), -1 none (one label
+    array, not a full-frame mask per object)."""
     counts = np.bincount(segment[segment >= 0], minlength=int(segment.max()) + 1)
     objects = [s for s in np.flatnonzero(counts >= min_points) if s != 0]
     # One pass for all the centres, not one per object; the unlabelled points (-1, perhaps NaN) go to bin 0, unused.
     sums = [np.bincount(segment + 1, weights=points[:, axis], minlength=len(counts) + 1) for axis in range(3)]
     centres = {s: np.array([total[s + 1] for total in sums]) / counts[s] for s in objects}
     objects.sort(key=lambda s: (centres[s][0] / centres[s][2], centres[s][1] / centres[s][2]))
-    return [segment == 0] + [segment == s for s in objects]
+    group_of_segment = np.full(len(counts) + 1, -1)  # indexed by segment + 1 (-1, no segment, first)
+    group_of_segment[1] = 0
+    group_of_segment[np.asarray(objects, dtype=int) + 1] = np.arange(1, len(objects) + 1)
+    return group_of_segment[segment + 1]
 
 
 def table_plane(sv, params: PerceptionParams) -> Plane:
