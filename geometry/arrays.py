@@ -59,6 +59,12 @@ def in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return inside
 
 
+def finite_rows(points: np.ndarray) -> np.ndarray:
+    """Whether each row of ``points`` (n, 3) has three finite coordinates, column by column (as :func:`in_box`:
+    ``np.isfinite(points).all(axis=1)`` takes ten times as long on a frame)."""
+    return np.isfinite(points[:, 0]) & np.isfinite(points[:, 1]) & np.isfinite(points[:, 2])
+
+
 def kd_tree(points: np.ndarray) -> cKDTree:
     """A k-d tree on ``points`` (n, 3) with sliding-midpoint splits and uncompacted nodes: scipy's defaults (median
     splits, compacted nodes) take about twice as long to build and save nothing in the few hundred to few thousand

@@ -29,7 +29,7 @@ from typing import Mapping
 
 import numpy as np
 
-from geometry.arrays import point_array, unit_vector
+from geometry.arrays import finite_rows, point_array, unit_vector
 from geometry.io.frames import Observation, check_pose, read_label_source, read_observation
 from geometry.perception.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.perception.lccp import LCCPParams, convex_connections, lccp
@@ -108,7 +108,7 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     timings: dict[str, float] = {}
     pose = check_pose(camera_pose)
     points = point_array(points, "perceive")
-    if not np.isfinite(points).all(axis=1).any():
+    if not finite_rows(points).any():
         raise CloudError("perceive: the cloud has no finite point (all NaN or infinite)")
     if labels is not None:
         labels = np.asarray(labels).reshape(-1)
@@ -120,30 +120,31 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
 
     start = time.perf_counter()
     point_group = object_groups(points, segment, params.min_object_points)
-    out_points = points if pose is None else points @ pose[:3, :3].T + pose[:3, 3]
     plane = camera_plane if pose is None else camera_plane.transformed(pose)
     up = np.asarray(plane.normal) if up is None else up
-    return scene_of_groups(out_points, point_group, labels, label_names, plane, up, name, params, timings, start)
+    return scene_of_groups(points, point_group, labels, label_names, plane, up, name, params, timings, start, pose)
 
 
 def scene_of_groups(points: np.ndarray, point_group: np.ndarray, labels: np.ndarray | None,
                     label_names: Mapping[int, str] | None, plane: Plane, up: np.ndarray, name: str,
-                    params: PerceptionParams, timings: dict[str, float], start: float) -> Perception:
-    """The Perception of ``points`` (N, 3, output frame) grouped into the table and the objects (``point_group``:
-    (N,) the group of each point, 0 the table, 1, 2, ... the objects, -1 none, as ``object_groups`` gives it): names
-    from the label source, clouds, touching and support along ``up`` over ``plane`` (both in the output frame);
-    ``start`` is when the grouping began (perf_counter)."""
+                    params: PerceptionParams, timings: dict[str, float], start: float,
+                    pose: np.ndarray | None = None) -> Perception:
+    """The Perception of ``points`` (N, 3) grouped into the table and the objects (``point_group``: (N,) the group
+    of each point, 0 the table, 1, 2, ... the objects, -1 none, as ``object_groups`` gives it): names from the label
+    source, clouds, touching and support along ``up`` over ``plane`` (both in the output frame). The points are in
+    the output frame, or in the camera frame with ``pose`` (4 x 4, camera to output frame), which moves only the
+    points of a group; ``start`` is when the grouping began (perf_counter)."""
     count = int(point_group.max(initial=0)) + 1
     ids, object_labels = object_names(point_group, count, labels, label_names)
     sizes = np.bincount(point_group + 1, minlength=count + 1)
-    # Many groups: the clouds from one sort of the groups rather than a pass over the points each (with a few
-    # groups the passes are faster).
-    if count > 8:
-        order = np.argsort(point_group.astype(np.int16 if count < 2**15 else np.int64), kind="stable")
-        ends = np.cumsum(sizes)  # the points of no group sort first
-        clouds = {ids[i]: points[order[ends[i]:ends[i + 1]]] for i in range(count)}
-    else:
-        clouds = {ids[i]: points[point_group == i] for i in range(count)}
+    # The clouds from one sort of the groups rather than a pass over the points each; the points of no group sort
+    # first and are left out before the points are moved.
+    order = np.argsort(point_group.astype(np.int16 if count < 2**15 else np.int64), kind="stable")
+    grouped = points[order[sizes[0]:]]
+    if pose is not None:
+        grouped = grouped @ pose[:3, :3].T + pose[:3, 3]
+    ends = np.cumsum(sizes[1:])
+    clouds = {ids[i]: grouped[ends[i] - sizes[i + 1]:ends[i]] for i in range(count)}
     timings["objects"] = time.perf_counter() - start
 
     start = time.perf_counter()

@@ -54,7 +54,7 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
-from geometry.arrays import box_corners, cell_numbers
+from geometry.arrays import box_corners, cell_numbers, finite_rows
 from geometry.perception import supervoxel_loops
 from reasoner.errors import CloudError
 
@@ -128,7 +128,7 @@ def supervoxels(points: np.ndarray, colors: np.ndarray | None = None,
     colors = np.zeros_like(points) if colors is None else np.asarray(colors, dtype=float)
     if colors.shape != points.shape:
         raise CloudError(f"supervoxels: colours have shape {colors.shape}, the points {points.shape}")
-    finite = np.isfinite(points).all(axis=1)
+    finite = finite_rows(points)
     if not finite.any():
         raise CloudError("supervoxels: the cloud has no finite point")
 

@@ -175,7 +175,15 @@ def split_table(sv: Supervoxels, segment_of_sv: np.ndarray, plane: Plane, voxel_
 def _group_quantiles(group: np.ndarray, values: np.ndarray, count: int, quantiles: Sequence[float]
                      ) -> list[np.ndarray]:
     """For each of ``quantiles``, the (count,) quantile of ``values`` within each group (NaN for an empty group);
-    one sort serves them all, as numpy has no grouped quantile."""
+    one sort serves them all, as numpy has no grouped quantile. One group (a grown component's figures, many times a
+    frame) takes its order statistics by partition, without the sort."""
+    if count == 1:
+        values = values[group == 0]
+        if len(values) == 0:
+            return [np.full(1, np.nan) for _ in quantiles]
+        picks = [int(np.floor(q * (len(values) - 1))) for q in quantiles]
+        ranked = np.partition(values, sorted(set(picks)))
+        return [ranked[[pick]].astype(float) for pick in picks]
     order = np.lexsort((values, group))
     sorted_group, sorted_values = group[order], values[order]
     starts = np.searchsorted(sorted_group, np.arange(count))

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geometry.arrays import check_points
+from geometry.arrays import check_points, finite_rows
 from geometry.io.clouds import (load_npy, load_npz, read_labelled_cloud, read_object_cloud,
                              write_labelled_cloud)
 from reasoner.errors import CloudError
@@ -148,3 +148,8 @@ def test_a_file_that_cannot_be_opened_is_a_cloud_error(tmp_path, monkeypatch, na
     monkeypatch.setattr(Path, "open", refuse)
     with pytest.raises(CloudError, match=f"{name}: cannot be read .Permission denied.$"):
         read(path)
+
+
+def test_finite_rows_are_the_rows_with_three_finite_coordinates():
+    points = np.array([[0.0, 1.0, 2.0], [np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [0.0, 0.0, -np.inf], [1e308, 1e308, 1]])
+    assert finite_rows(points).tolist() == [True, False, False, False, True]

@@ -8,7 +8,7 @@ from geometry.perception.lccp import lccp
 from geometry.perception.pipeline import PerceptionParams, perceive, scene_graph, table_plane
 from geometry.perception.supervoxels import supervoxels
 from geometry.synthetic.raycast import Box, Cylinder, Sphere, known_scenes, render
-from geometry.perception.tabletop import TabletopParams, split_table
+from geometry.perception.tabletop import TabletopParams, _group_quantiles, split_table
 from reasoner.errors import CloudError
 
 PARAMS = PerceptionParams()
@@ -99,3 +99,16 @@ def test_the_flat_top_parameters_are_checked():
         TabletopParams(flat_top_size=2.5)
     with pytest.raises(CloudError, match="flat_top_size"):
         TabletopParams(flat_top_size=-1)
+
+
+def test_one_groups_quantiles_are_the_order_statistics_the_sort_gives():
+    # one group is taken by partition, several by one sort: the same picks (floor(q * (n - 1)) of the sorted values)
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=101)
+    for quantiles in ([0.5], [0.1, 0.9], [0.0, 1.0]):
+        alone = _group_quantiles(np.zeros(101, dtype=int), values, 1, quantiles)
+        among = _group_quantiles(np.r_[np.zeros(101, dtype=int), [1]], np.r_[values, 9.0], 2, quantiles)
+        ranked = np.sort(values)
+        for q, one, two in zip(quantiles, alone, among):
+            assert one[0] == two[0] == ranked[int(np.floor(q * 100))]
+    assert np.isnan(_group_quantiles(np.zeros(0, dtype=int), np.zeros(0), 1, [0.5])[0][0])
