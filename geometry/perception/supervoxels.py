@@ -247,12 +247,17 @@ def _seeds(centroids, morton_order, params):
 
 
 def _morton(cells):
-    """Depth-first octree order of integer cell keys (x the most significant bit of each level, as PCL's octree)."""
-    code = np.zeros(len(cells), dtype=np.int64)
-    for bit in range(20, -1, -1):
-        for axis in range(3):
-            code = (code << 1) | ((cells[:, axis] >> bit) & 1)
-    return code
+    """Depth-first octree order of integer cell keys (0 to 2**21 - 1; x the most significant bit of each level, as
+    PCL's octree): the bits of each axis spread three apart by the usual masks (five steps an axis, not 63 of a
+    bit-by-bit loop), x's above y's above z's."""
+    code = np.zeros(len(cells), dtype=np.uint64)
+    for axis in range(3):
+        bits = cells[:, axis].astype(np.uint64) & np.uint64(0x1FFFFF)
+        for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                            (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+            bits = (bits | (bits << np.uint64(shift))) & np.uint64(mask)
+        code |= bits << np.uint64(2 - axis)
+    return code.astype(np.int64)
 
 
 def _expand(centroids, normals, colors, adjacency, seeds, params):

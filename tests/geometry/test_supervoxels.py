@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from geometry.perception.supervoxels import SupervoxelParams, supervoxels
+from geometry.perception.supervoxels import SupervoxelParams, _morton, supervoxels
 from reasoner.errors import CloudError
 
 
@@ -166,3 +166,15 @@ def test_the_closed_form_normals_are_the_smallest_eigenvectors():
     assert np.allclose(np.abs(np.einsum("ni,ni->n", vectors, expected_vectors[:, :, 0])), 1.0, atol=1e-9)
     line = np.outer([1.0, 2.0, 0.5], [1.0, 2.0, 0.5])[None]
     assert np.isnan(smallest_eigenvectors(line)[0]).all()
+
+
+def test_the_morton_code_orders_cells_as_the_octree_walks_them():
+    # the definition: level by level from the top bit, x's bit above y's above z's (PCL's octree child order)
+    cells = np.random.default_rng(0).integers(0, 2**21, size=(5000, 3))
+    cells[:3] = [[0, 0, 0], [2**21 - 1] * 3, [1, 0, 0]]
+    expected = np.zeros(len(cells), dtype=np.int64)
+    for bit in range(20, -1, -1):
+        for axis in range(3):
+            expected = (expected << 1) | ((cells[:, axis] >> bit) & 1)
+    assert (_morton(cells) == expected).all()
+    assert _morton(np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]])).tolist() == [4, 2, 1]
