@@ -165,6 +165,22 @@ def segment_adjacency(segment_of_sv: np.ndarray, edges: np.ndarray) -> tuple[np.
     return np.column_stack([codes // span + low, codes % span + low]), counts
 
 
+def merged_adjacency(pairs: np.ndarray, shared: np.ndarray, label: int, into: int) -> tuple[np.ndarray, np.ndarray]:
+    """What :func:`segment_adjacency` gives after segment ``label`` is merged into ``into``, from what it gave before
+    (``pairs``, ``shared``): ``label`` renamed, the pairs between the two gone, the counts of pairs that become one
+    added, in the same order. It costs what the pairs cost, not what the supervoxel adjacencies cost."""
+    pairs = np.where(pairs == label, into, pairs)
+    keep = pairs[:, 0] != pairs[:, 1]
+    pairs, shared = pairs[keep], shared[keep]
+    if len(pairs) == 0:
+        return pairs, shared
+    low = int(pairs.min())
+    span = int(pairs.max()) - low + 1
+    codes, inverse = np.unique((pairs[:, 0] - low) * span + (pairs[:, 1] - low), return_inverse=True)
+    counts = np.bincount(inverse.reshape(-1), weights=shared, minlength=len(codes)).astype(shared.dtype)
+    return np.column_stack([codes // span + low, codes % span + low]), counts
+
+
 def _renumber(segments: np.ndarray) -> np.ndarray:
     """Number the segments 0, 1, ... in the order of their first supervoxel."""
     _, first, inverse = np.unique(segments, return_index=True, return_inverse=True)

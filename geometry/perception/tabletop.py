@@ -48,7 +48,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
-from geometry.perception.lccp import segment_adjacency
+from geometry.perception.lccp import merged_adjacency, segment_adjacency
 from geometry.perception.table_plane import DEFAULT_DISTANCE, Plane
 from geometry.perception.supervoxels import Supervoxels
 from geometry.perception.weak_links import WeakLinkParams, split_weak_links
@@ -218,13 +218,14 @@ def _merge_feet(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, 
         up = np.bincount(voxel_label, weights=facing_up, minlength=count)
         supervoxels = np.bincount(component, minlength=count)[:count]
         (level,) = _group_quantiles(voxel_label[facing_up], voxel_height[facing_up], count, [0.5])
-    # One merge at a time, lowest first, as the rule says; after each only the grown component's figures are
-    # computed again (a merge changes no other), which keeps this linear in the components.
+    # One merge at a time, lowest first, as the rule says; after each only the grown component's figures and the
+    # adjacency of its pairs are computed again (a merge changes no other), which keeps this linear in the
+    # components.
+    pairs, shared = segment_adjacency(component, edges)
     for _ in range(count):
         thin = top - bottom <= foot_height
         if facing_up is not None:
             flat = (up >= flat_top_fraction * np.maximum(sizes, 1)) & (up > 0) & (supervoxels >= flat_top_size)
-        pairs, shared = segment_adjacency(component, edges)
         if facing_up is not None and flat.any():
             objects = pairs[(pairs[:, 1] > 0) & flat[pairs[:, 0]]]
             level_with = objects[np.abs(top[objects[:, 1]] - level[objects[:, 0]]) <= level_distance, 0]
@@ -243,6 +244,7 @@ def _merge_feet(component: np.ndarray, edges: np.ndarray, voxel_sv: np.ndarray, 
             break
         label, into = merged
         component[component == label] = into
+        pairs, shared = merged_adjacency(pairs, shared, label, into)
         voxel_label[voxel_label == label] = into
         heights = voxel_height[voxel_label == into]
         (top[into],), (bottom[into],) = _group_quantiles(np.zeros(len(heights), dtype=int), heights, 1,

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from geometry.perception.lccp import LCCPParams, _merge_small_segments, convex_connections, lccp
+from geometry.perception.lccp import (LCCPParams, _merge_small_segments, convex_connections, lccp, merged_adjacency,
+                                     segment_adjacency)
 from geometry.perception.supervoxels import Supervoxels
 from reasoner.errors import CloudError
 
@@ -74,3 +75,15 @@ def test_bad_parameters_are_cloud_errors():
         LCCPParams(min_segment_size=-1)
     with pytest.raises(CloudError, match="concavity"):
         LCCPParams(concavity_tolerance_threshold=float("nan"))
+
+
+def test_the_adjacency_after_a_merge_is_the_adjacency_of_the_merged_segments():
+    rng = np.random.default_rng(5)
+    segments = rng.integers(0, 12, size=300)
+    edges = rng.integers(0, 300, size=(900, 2))
+    pairs, shared = segment_adjacency(segments, edges)
+    for label, into in ((3, 7), (7, 0), (11, 2), (2, 5)):
+        segments = np.where(segments == label, into, segments)
+        pairs, shared = merged_adjacency(pairs, shared, label, into)
+        expected_pairs, expected_shared = segment_adjacency(segments, edges)
+        assert pairs.tolist() == expected_pairs.tolist() and shared.tolist() == expected_shared.tolist()
