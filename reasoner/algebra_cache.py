@@ -28,7 +28,7 @@ def query_algebra(name: str, cache: bool = True) -> CompValue:
     if stored is not None:
         try:
             return algebra_from_json(stored)
-        except (KeyError, TypeError, ValueError):  # an entry of another form: parse afresh
+        except (KeyError, TypeError, ValueError, RecursionError):  # an entry of another form: parse afresh
             pass
     algebra = prepared(name).algebra
     try:
