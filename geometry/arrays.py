@@ -78,6 +78,7 @@ def cell_numbers(cells: np.ndarray, extent: list[int]) -> np.ndarray:
 
 
 def box_corners(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The low and high corners, (d,) each, of the axis-aligned box around ``points`` (n, d; n > 0)."""
     # Column by column: numpy's axis-0 reductions over a C-ordered (N, 3) array are about ten times slower.
-    return (np.array([points[:, axis].min() for axis in range(3)]),
-            np.array([points[:, axis].max() for axis in range(3)]))
+    return (np.array([points[:, axis].min() for axis in range(points.shape[1])]),
+            np.array([points[:, axis].max() for axis in range(points.shape[1])]))

@@ -92,8 +92,9 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
             touching.add(tuple(sorted((a, b))))
     basis = _horizontal_basis(up)
     flat = {name: np.asarray(clouds[name], dtype=float) @ basis for name in objects}
-    footprints = (np.array([flat[name].min(axis=0) for name in objects]).reshape(-1, 2),
-                  np.array([flat[name].max(axis=0) for name in objects]).reshape(-1, 2),
+    corners = [box_corners(flat[name]) for name in objects]
+    footprints = (np.array([low for low, _ in corners]).reshape(-1, 2),
+                  np.array([high for _, high in corners]).reshape(-1, 2),
                   np.array([heights[name].min() for name in objects]))
     elevation = None
     if plane is not None:
@@ -148,7 +149,8 @@ def _below(name: str, objects: list[str], flat: Mapping[str, np.ndarray], height
     spots = flat[name][height <= lowest + band]
     # Only the objects some point of which is low enough and within reach of the band across gravity, found at once.
     near_low, near_high, bottoms = footprints
-    candidate = ((near_low <= spots.max(axis=0) + reach) & (near_high >= spots.min(axis=0) - reach)).all(axis=1)
+    spots_low, spots_high = box_corners(spots)
+    candidate = ((near_low <= spots_high + reach) & (near_high >= spots_low - reach)).all(axis=1)
     candidate &= bottoms <= lowest + reach
     tree = None
     found: list[tuple[float, str]] = []
