@@ -27,7 +27,7 @@ class SceneFacts:
     members: frozenset[str] = field(repr=False, compare=False)  # the objects, as a set
     _touching: dict = field(default_factory=dict, repr=False, compare=False)
     _subgraphs: dict = field(default_factory=dict, repr=False, compare=False)
-    _derived: dict = field(default_factory=dict, repr=False, compare=False)  # what the rules derive once a scene
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)  # what the rules derive, once per scene
 
     def touching(self, obj: str) -> frozenset[str]:
         """The ids of the objects that touch ``obj`` (queries/touching.rq with ?a bound)."""
