@@ -1,11 +1,13 @@
-"""Benchmark: object knowledge (reasoner/object_knowledge.py).
+"""Benchmark: object knowledge (reasoner/object_knowledge.py, reasoner/classification.py).
 
-Prints (1) the HermiT classification of kitchens of 14 and 26 objects (scenes/knowledge/kitchen.json repeated, each
-copy's ids suffixed, every object with knowledge), a fresh cache each time (target: 200 objects under 10 s, which
-is not run: the time grows about fivefold from 14 to 26 objects, and the figures say how far off the target is);
-(2) one main's analysis with the classification cached, in this process (warm, target under 10 ms) and in a fresh
-process through ``afford analyze`` (cold: Python, the ontology's knowledge layer and the cache entry read; target
-under 1 s), each beside the same analysis of the scene without its knowledge, and the ratios. Run: ``python benchmarks/bench_knowledge.py``.
+Prints (1) the HermiT classification of kitchens of 14, 26 and 206 objects (scenes/knowledge/kitchen.json repeated,
+each copy's ids suffixed, every object with knowledge, one hand holding every copy's spoon and spatula; target: 200
+objects under 10 s) and of a scene whose 50 parts are all different (the classification's worst case: its cost
+grows with the shapes, not the objects), each in a fresh process with a fresh cache, so that Java's start counts,
+beside one main's analysis of the same scene without its knowledge; (2) one main's analysis with the classification
+cached, in this process (warm, target under 10 ms) and in a fresh process through ``afford analyze`` (cold: Python,
+the ontology's knowledge layer and the cache entry read; target under 1 s), each beside the same analysis of the
+scene without its knowledge, and the ratios. Run: ``python benchmarks/bench_knowledge.py``.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from reasoner.knowledge import load_knowledge_base  # noqa: E402
 from reasoner.scene import scene_from_dict  # noqa: E402
 
 KITCHEN = ROOT / "scenes" / "knowledge" / "kitchen.json"
-COPIES = (1, 2)
+COPIES = (1, 2, 17)
+DISTINCT = 50  # covers over objects of as many different categories: a scene whose parts are all different
 CLASSIFY_TARGET, WARM_TARGET, COLD_TARGET = 10.0, 0.010, 1.0
 REPEATS = 20
 
@@ -58,6 +61,24 @@ def kitchens(copies: int, knowledge: bool = True) -> dict:
     return {"name": f"kitchen x{copies}", "objects": objects, "touching": touching}
 
 
+def distinct_parts(count: int, knowledge: bool = True) -> dict:
+    """``count`` parts that are all different: object a<k> of the k-th category (in turn, sorted by label) with a
+    cover (or, on the second round, a lid) b<k> that fits over it."""
+    layer = object_knowledge.knowledge_layer(load_knowledge_base())
+    names = sorted(name for name in layer.categories if name[:1].islower())
+    objects = [{"id": "table"}, {"id": "hand", "hand": True}]
+    for k in range(count):
+        below = {"id": f"a{k}", "category": names[k % len(names)]}
+        above = {"id": f"b{k}", "category": ("cover", "lid")[k // len(names) % 2], "facts": [["fitsOver", f"a{k}"]]}
+        if not knowledge:
+            below.pop("category"), above.pop("category"), above.pop("facts")
+        objects += [below, above]
+    return {"name": f"{count} distinct parts", "objects": objects, "touching": []}
+
+
+SCENES = {"kitchens": (kitchens, "cup_0"), "distinct": (distinct_parts, "a0")}
+
+
 def timed(work, repeats: int = REPEATS) -> float:
     """The best of ``repeats`` runs of ``work`` (seconds)."""
     best = float("inf")
@@ -70,20 +91,21 @@ def timed(work, repeats: int = REPEATS) -> float:
 
 def main() -> None:
     kb = load_knowledge_base()
-    print("HermiT classification of a scene's knowledge (fresh cache each time):")
-    for copies in COPIES:
-        scene = scene_from_dict(kitchens(copies))
+    print("HermiT classification of a scene's knowledge (a fresh process and cache each time, Java's start "
+          "included), beside one main's analysis without the knowledge (in this process, best of 20):")
+    for kind, size in [*(("kitchens", copies) for copies in COPIES), ("distinct", DISTINCT)]:
+        make, main = SCENES[kind]
+        scene, plain = scene_from_dict(make(size)), scene_from_dict(make(size, knowledge=False))
         with tempfile.TemporaryDirectory() as cache:
-            os.environ["XDG_CACHE_HOME"] = cache
-            object_knowledge._decided.cache_clear()
-            start = time.perf_counter()
-            analyse(kb, scene, "cup_0")
-            seconds = time.perf_counter() - start
-        size = len(scene.objects)
-        print(f"  {size:4d} objects: {seconds:6.2f} s")
-    missed = seconds >= CLASSIFY_TARGET
-    print(f"  200 objects: not run; target {CLASSIFY_TARGET:g} s MISSED already at {size} objects" if missed
-          else f"  200 objects: not run (target {CLASSIFY_TARGET:g} s)")
+            done = subprocess.run([sys.executable, __file__, "--classify", kind, str(size)], capture_output=True,
+                                  text=True, check=True, cwd=ROOT, env={**os.environ, "XDG_CACHE_HOME": cache})
+        seconds, parts, shapes = json.loads(done.stdout)
+        without = timed(lambda: analyse(kb, plain, main))
+        verdict = "" if kind != "kitchens" or len(scene.objects) < 200 else \
+            f"; target {CLASSIFY_TARGET:g} s: {'met' if seconds < CLASSIFY_TARGET else 'MISSED'}"
+        print(f"  {scene.name}: {len(scene.objects):4d} objects ({parts} parts, {shapes} shapes): classified in "
+              f"{seconds:6.2f} s; analysis without knowledge {without * 1e3:.2f} ms (ratio {seconds / without:,.0f})"
+              f"{verdict}")
     with tempfile.TemporaryDirectory() as cache:
         os.environ["XDG_CACHE_HOME"] = cache
         scene, plain = scene_from_dict(kitchens(1)), scene_from_dict(kitchens(1, knowledge=False))
@@ -108,5 +130,23 @@ def main() -> None:
               f"target {COLD_TARGET:g} s: {'met' if cold['with'] < COLD_TARGET else 'MISSED'})")
 
 
+def classify_once(kind: str, size: int) -> None:
+    """Classify the scene ``SCENES[kind]`` of ``size`` in this (fresh) process; print [seconds, parts, shapes]."""
+    from reasoner.classification import fact_graph, shaped_parts
+    from reasoner.vocabulary import ANY_OBJECT
+
+    kb, scene = load_knowledge_base(), scene_from_dict(SCENES[kind][0](size))
+    start = time.perf_counter()
+    object_knowledge.scene_knowledge(kb, scene)
+    seconds = time.perf_counter() - start
+    layer = object_knowledge.knowledge_layer(kb)
+    types, facts, *_ = object_knowledge.asked(layer, scene)
+    parts, shapes, *_ = shaped_parts(layer.module, fact_graph([*scene.ids, ANY_OBJECT], scene.hand, types, facts))
+    print(json.dumps([seconds, len(parts), len(shapes)]))
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["--classify"]:
+        classify_once(sys.argv[2], int(sys.argv[3]))
+    else:
+        main()

@@ -4,49 +4,37 @@ cannot decide, each holding, failing or unknown for a binding (an open world: an
 
 Three steps, each cached: the ontology's knowledge layer (its categories, object relations, preconditions and the
 module HermiT reasons with) is read once per knowledge base; a scene's knowledge is resolved against it (category
-names and relations checked, labels taken as categories when asked); and the classification, one HermiT run over the
-module, the scene's individuals and a pair of probe classes (Q and not Q) per requirement the preconditions can ask,
-is kept on disk by the SHA-256 of the module and of the scene's knowledge, so that an analysis whose knowledge did
-not change starts no Java. Touching does not enter the classification (docs/knowledge.md, "Only knowledge").
+names and relations checked, labels taken as categories when asked); and the classification
+(reasoner/classification.py: HermiT asked, for each object, each requirement the preconditions can ask of it, once
+per shape of the scene's knowledge) is kept on disk by the SHA-256 of the module and of the scene's knowledge, so
+that an analysis whose knowledge did not change starts no Java. Touching does not enter the classification (docs/knowledge.md, "Only knowledge").
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import re
-import tempfile
-from contextlib import redirect_stderr
 from dataclasses import dataclass
 from functools import lru_cache
 from itertools import count
 from pathlib import Path
 from typing import Iterator
 
-from rdflib import BNode, Graph, Literal, URIRef
-from rdflib.collection import Collection
+from rdflib import BNode, Graph, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
 
 from . import queries
 from .cache_files import cache_root, read_entry, write_entry
-from .conflicts import OutOfTests, minimal_conflict
 from .errors import OntologyError, SceneError
 from .knowledge import KnowledgeBase
 from .scene import Fact, Scene, scene_namespace
-from .vocabulary import AFF
+from .vocabulary import AFF, ANY_OBJECT, FAILS, HOLDS, UNKNOWN
 
-HOLDS, FAILS, UNKNOWN = "holds", "fails", "unknown"
 #: {role} in a reason template; {{ and }} stand for braces (docs/knowledge.md, "Template syntax").
 TEMPLATE_PART = re.compile(r"\{\{|\}\}|\{([a-z_][a-z0-9_]*)\}|([{}])")
 #: The version of the classification cache's entries.
-CACHE_VERSION = 2
-#: The probe target that stands for every object nothing is stated about (no object id can spell it): HermiT knows
-#: the same of each such object, so one individual answers for all of them, and an R value y probe is asked only
-#: for the objects knowledge is stated about or that a fact names (a scene of n objects asks far fewer than n).
-ANY_OBJECT = "*"
-#: The HermiT runs an inconsistency's explanation may take (each about a second; the error path only).
-CONFLICT_TESTS = 24
+CACHE_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -143,19 +131,27 @@ def scene_knowledge(kb: KnowledgeBase, scene: Scene, categories_from_labels: boo
 @lru_cache(maxsize=64)
 def _decided(kb: KnowledgeBase, scene: Scene, categories_from_labels: bool) -> SceneKnowledge:
     layer = knowledge_layer(kb)
-    types, facts, notes = _resolved(layer, scene, categories_from_labels)
-    targets = sorted({obj for obj, iris in types.items() if iris} | {scene.hand}  # the hand is typed aff:Hand
-                     | {subject for subject, *_ in facts} | {fact[4] for fact in facts if not fact[3]})
-    probes = _probes(layer, targets)
+    types, facts, notes, targets, probes = asked(layer, scene, categories_from_labels)
     key = hashlib.sha256(json.dumps([layer.digest, sorted(types.items()), sorted(facts), probes],
                                     ensure_ascii=False).encode("utf-8")).hexdigest()
     cache = _cache_file(key)
     cached = read_entry(cache, key)
     if cached is None:
-        cached = _classify(layer, scene, types, facts, probes)
+        from .classification import classify  # imported on a cache miss only: networkx and Java are not needed
+
+        cached = classify(layer, scene, types, facts, probes)
         write_entry(cache, key, cached)
     outcomes = {obj: {tuple(probe): outcome for probe, outcome in pairs} for obj, pairs in cached.items()}
     return SceneKnowledge(layer, outcomes, notes, frozenset(targets))
+
+
+def asked(layer: KnowledgeLayer, scene: Scene, categories_from_labels: bool = False) -> tuple:
+    """What a classification of ``scene`` is asked: its categories {object: IRIs}, its facts, the notes, the
+    objects asked about as R value y targets, and the probes (reasoner.classification.classify's input)."""
+    types, facts, notes = _resolved(layer, scene, categories_from_labels)
+    targets = sorted({obj for obj, iris in types.items() if iris} | {scene.hand}  # the hand is typed aff:Hand
+                     | {subject for subject, *_ in facts} | {fact[4] for fact in facts if not fact[3]})
+    return types, facts, notes, targets, _probes(layer, targets)
 
 
 @lru_cache(maxsize=8)
@@ -310,126 +306,6 @@ def _probes(layer: KnowledgeLayer, targets: list[str]) -> list[list[str]]:
     return [list(probe) for probe in sorted(found)]
 
 
-def _classify(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list, probes: list) -> dict:
-    """One HermiT run: {object: [[probe, "holds"|"fails"], ...]}; SceneError if the knowledge is inconsistent."""
-    import owlready2  # imported here: only a classification needs owlready2 and Java
-
-    graph, node = _hermit_graph(layer, scene, types, facts)
-    world = owlready2.World()
-    with tempfile.TemporaryDirectory(prefix="afford-knowledge-") as folder:
-        onto = _loaded(world, graph, Path(folder))
-        aff = world.get_namespace(str(AFF))
-        individuals = {obj: world[str(node[obj])] for obj in node}
-        asked = []
-        with onto:
-            for index, probe in enumerate(probes):
-                expression = _expression(world, aff, probe, individuals)
-                yes = owlready2.types.new_class(f"probe_{index}", (owlready2.Thing,))
-                yes.equivalent_to.append(expression)
-                no = owlready2.types.new_class(f"probe_not_{index}", (owlready2.Thing,))
-                no.equivalent_to.append(owlready2.Not(expression))
-                asked.append((probe, yes, no))
-            consistent = _reasoned(world)
-        if not consistent:  # explained outside the ontology's block: the explanation makes worlds of its own
-            raise SceneError(f"scene {scene.name!r}: the object knowledge contradicts itself or the ontology "
-                             f"(HermiT finds it inconsistent): {_conflict(layer, scene, types, facts)}")
-        return {obj: [[probe, HOLDS if isinstance(individual, yes) else FAILS] for probe, yes, no in asked
-                      if isinstance(individual, yes) or isinstance(individual, no)]
-                for obj, individual in individuals.items() if obj != ANY_OBJECT}
-
-
-def _hermit_graph(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list) -> tuple[Graph, dict]:
-    """The knowledge module with the scene's objects as individuals (all different, the hand typed aff:Hand, one
-    more for ANY_OBJECT), the categories ``types`` and the ``facts``; and the node of each object."""
-    graph = Graph()
-    graph.parse(data=layer.module, format="nt")
-    node = {obj: URIRef(scene_namespace(scene.name)[obj]) for obj in scene.ids}
-    for obj in scene.ids:
-        graph.add((node[obj], RDF.type, OWL.NamedIndividual))
-        graph.add((node[obj], RDF.type, AFF.SceneObject))
-        graph.add((node[obj], AFF.objectId, Literal(obj)))
-        for iri in types.get(obj, ()):
-            graph.add((node[obj], RDF.type, URIRef(iri)))
-    graph.add((node[scene.hand], RDF.type, AFF.Hand))
-    node[ANY_OBJECT] = URIRef(scene_namespace(scene.name)["any-object/1"])  # ids have no '/': no object's IRI
-    graph.add((node[ANY_OBJECT], RDF.type, OWL.NamedIndividual))
-    graph.add((node[ANY_OBJECT], RDF.type, AFF.SceneObject))
-    blanks = (BNode(f"fact{number}") for number in count())
-    for subject, negated, relation, some, target in facts:
-        _assert_fact(graph, blanks, node[subject], negated, URIRef(relation), some,
-                     URIRef(target) if some else node[target])
-    members = BNode()
-    Collection(graph, members, list(node.values()))
-    different = BNode()
-    graph.add((different, RDF.type, OWL.AllDifferent))
-    graph.add((different, OWL.distinctMembers, members))
-    return graph, node
-
-
-def _loaded(world, graph: Graph, folder: Path):
-    """``graph`` loaded into the owlready2 ``world`` (through an RDF/XML file in ``folder``), as its ontology."""
-    path = folder / "knowledge.owl"
-    graph.serialize(path, format="xml")
-    with redirect_stderr(io.StringIO()):
-        return world.get_ontology(path.resolve().as_uri()).load()
-
-
-def _reasoned(world) -> bool:
-    """Run HermiT over ``world`` (its inferences kept there): False if it finds the world inconsistent."""
-    import owlready2
-
-    try:
-        owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
-    except owlready2.OwlReadyInconsistentOntologyError:
-        return False
-    except FileNotFoundError:
-        raise OntologyError("deciding object knowledge needs Java (HermiT), and no 'java' is on the PATH") from None
-    return True
-
-
-def _conflict(layer: KnowledgeLayer, scene: Scene, types: dict, facts: list) -> str:
-    """The statements of an inconsistent scene's knowledge that clash, in words with their subjects: a minimal
-    inconsistent subset (reasoner.conflicts, one HermiT run per test), or all subjects past the test budget."""
-    import owlready2
-
-    statements = [("is", obj, iri) for obj, iris in sorted(types.items()) for iri in iris]
-    statements += [("fact", fact) for fact in facts]
-
-    def consistent(subset: list) -> bool:
-        kept_types: dict = {}
-        for statement in subset:
-            if statement[0] == "is":
-                kept_types.setdefault(statement[1], []).append(statement[2])
-        graph, _ = _hermit_graph(layer, scene, kept_types, [s[1] for s in subset if s[0] == "fact"])
-        with tempfile.TemporaryDirectory(prefix="afford-knowledge-") as folder:
-            world = owlready2.World()
-            _loaded(world, graph, Path(folder))
-            return _reasoned(world)
-
-    try:
-        found = minimal_conflict(statements, consistent, CONFLICT_TESTS, known_inconsistent=True)
-    except OutOfTests:
-        found = None
-    if not found:  # past the budget (or the objects alone clash with the ontology): the subjects of everything
-        stated = sorted({subject for subject, *_ in facts} | {obj for obj, iris in types.items() if iris})
-        return f"it is stated about {', '.join(stated)}"
-    categories = {iri: name for name, iri in layer.categories.items()}  # a label wins over a local name
-    relations = {iri: name for name, (iri, _) in layer.relations.items()}
-    words, subjects = [], []
-    for statement in found:
-        if statement[0] == "is":
-            _, obj, iri = statement
-            name = categories[iri]
-            words.append(f"{obj} is {'an' if name[0] in 'aeiou' else 'a'} {name}")
-        else:
-            obj, negated, relation, some, target = statement[1]
-            said = f"{obj} {relations[relation]} {'some ' + categories[target] if some else target}"
-            words.append(f"not ({said})" if negated else said)
-        subjects.append(obj)
-    clash = "this cannot hold: " if len(words) == 1 else "these cannot hold together: "
-    return clash + "; ".join(words) + f" (about {', '.join(dict.fromkeys(subjects))})"
-
-
 def knowledge_graph(kb: KnowledgeBase, scene: Scene, blank_prefix: str = "") -> Graph:
     """The object knowledge ``scene`` states, as RDF about its objects' IRIs (reasoner.scene.scene_namespace): each
     category an ``rdf:type`` of the ontology's class, each fact in the OWL form that
@@ -473,15 +349,6 @@ def _assert_fact(graph: Graph, blanks: Iterator[BNode], subject, negated: bool, 
         graph.add((assertion, OWL.targetIndividual, target))
     else:
         graph.add((subject, relation, target))
-
-
-def _expression(world, aff, probe: list, individuals: dict):
-    """The owlready2 class expression of a probe key."""
-    kind = probe[0]
-    if kind == "is":
-        return world[probe[1]]
-    relation = world[probe[1]]
-    return relation.some(world[probe[2]]) if kind == "some" else relation.value(individuals[probe[2]])
 
 
 def _cache_file(key: str) -> Path:

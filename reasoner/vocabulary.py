@@ -39,6 +39,13 @@ APPROACHES = ("above", "side")
 #: or on through the object.
 OFFSET_DIRECTIONS = ("object", "approach", "up", "push")
 
+#: What a knowledge precondition comes to for a binding (docs/knowledge.md): entailed, its negation entailed, neither.
+HOLDS, FAILS, UNKNOWN = "holds", "fails", "unknown"
+#: The probe target that stands for every object nothing is stated about (no object id can spell it): HermiT knows
+#: the same of each such object, so one individual answers for all of them, and an R value y probe is asked only
+#: for the objects knowledge is stated about or that a fact names (a scene of n objects asks far fewer than n).
+ANY_OBJECT = "*"
+
 
 def local_name(iri: str) -> str:
     """Return the part of an IRI after its last '#' or '/': the id the project uses for actions and roles."""

@@ -13,6 +13,7 @@ import sys
 
 import pytest
 
+import reasoner.classification as classification
 import reasoner.object_knowledge as object_knowledge
 from conftest import ROOT, SCENES
 from reasoner.analysis import analyse
@@ -179,7 +180,7 @@ def test_a_classification_is_cached_and_not_made_again(kb, monkeypatch):
     def no_java(*args):
         raise AssertionError("the classification ran again")
 
-    monkeypatch.setattr(object_knowledge, "_classify", no_java)
+    monkeypatch.setattr(classification, "classify", no_java)
     again = analyse(kb, scene, "cup").entries("stir")[0]
     assert again == first and again.verdict == PERMITTED
     changed = dataclasses.replace(scene, objects=tuple(dataclasses.replace(obj, facts=()) if obj.id == "cup" else obj
