@@ -1,9 +1,12 @@
 """A stream of one camera (geometry.perception.stream): one second at 30 Hz of a synthetic 640 x 480 scene, fresh 2 mm
-depth noise in every frame, the ball put on the box at frame 15.
+depth noise in every frame, the ball put on the box at frame 15; and a grid of 24 boxes, one of which moves 2 cm.
 
 Prints the time per frame of the stream (reusing the last segmentation while the depth does not change) against the
 baseline, perceiving every frame, their ratio, the time a reused frame takes (the 30 Hz budget is 33 ms), how many
-frames were segmented and the frames reported. Run: .venv/bin/python benchmarks/bench_perception_stream.py
+frames were segmented and the frames reported; then, for the grid, the changed frame segmented in part (the moved
+box, its neighbours and the table around them) against the same frame segmented whole (best of 3 each), their
+ratio, the share of the frame segmented, and the contacts on which the two differ.
+Run: .venv/bin/python benchmarks/bench_perception_stream.py
 """
 
 from __future__ import annotations
@@ -18,8 +21,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from geometry.perception.fusion import View  # noqa: E402
 from geometry.perception.pipeline import perceive  # noqa: E402
-from geometry.perception.stream import perceive_stream  # noqa: E402
+from geometry.perception.pipeline import scene_graph  # noqa: E402
+from geometry.perception.stream import StreamParams, perceive_stream  # noqa: E402
 from geometry.synthetic.raycast import Box, Camera, Sphere, look_at, render  # noqa: E402
+from bench_perception import grid  # noqa: E402
 
 FRAMES, CHANGE, RATE = 30, 15, 30.0
 CAMERA = Camera(pose=look_at((0.0, -0.8, 0.6), (0.05, 0.0, 0.05)))
@@ -60,6 +65,34 @@ def main() -> None:
     print(f"a reused frame: {np.median(reused) * 1000:.1f} ms median, {reused.max() * 1000:.1f} ms at most (the "
           f"{RATE:g} Hz budget: {1000 / RATE:.0f} ms)")
     print(f"segmented {segmented} of {FRAMES} frames; reported: {', '.join(update.name for update in updates)}")
+    in_part()
+
+
+def in_part(count: int = 24, moved_box: int = 5) -> None:
+    """The grid of ``count`` boxes, then the same with one box moved 2 cm (fresh noise), streamed with the change
+    segmented in part and, as the baseline, whole."""
+    boxes = grid(count)
+    box = boxes[moved_box]
+    moved = [*boxes[:moved_box], Box(box.name, (box.center[0] + 0.02, *box.center[1:]), box.size),
+             *boxes[moved_box + 1:]]
+    shots = [render(boxes, noise=0.002, seed=1), render(moved, noise=0.002, seed=2)]
+    views = [View(shot.points_camera(), shot.camera.pose, shape=shot.depth.shape, name=f"frame {index}")
+             for index, shot in enumerate(shots)]
+    best, last = {}, {}
+    for name, params in (("in part", StreamParams()), ("whole", StreamParams(part_share=0.0))):
+        for _ in range(3):
+            stamps: list[float] = []
+            updates = list(perceive_stream(timed(views, stamps), stream=params))
+            best[name] = min(best.get(name, float("inf")), stamps[2] - stamps[1])
+        last[name] = updates[-1]
+    assert last["in part"].in_part == 1 and last["whole"].in_part == 0
+    part, whole = (scene_graph(last[name].perception)[0] for name in ("in part", "whole"))
+    before = scene_graph(perceive(views[0].points, camera_pose=views[0].pose))[0]
+    print(f"a grid of {count} boxes, one moved 2 cm: the changed frame segmented in part {best['in part'] * 1000:.1f} "
+          f"ms, whole (baseline) {best['whole'] * 1000:.1f} ms; ratio whole/part {best['whole'] / best['in part']:.1f}; "
+          f"{last['in part'].perception.segmented_share:.0%} of the frame segmented; {len(part ^ whole)} of "
+          f"{len(part | whole)} touching pairs differ (the two frames segmented whole differ on {len(before ^ whole)}: "
+          "the move and the noise)")
 
 
 if __name__ == "__main__":

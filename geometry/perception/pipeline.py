@@ -23,13 +23,13 @@ every object."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
-from geometry.arrays import finite_rows, point_array, unit_vector
+from geometry.arrays import box_corners, finite_rows, in_box, point_array, unit_vector
 from geometry.io.frames import Observation, check_pose, read_label_source, read_observation
 from geometry.perception.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.perception.lccp import LCCPParams, convex_connections, lccp
@@ -78,8 +78,8 @@ class PerceptionParams:
 class Perception:
     """The result: the ``scene`` (the reasoner's Scene, checked as any scene file is; without clouds), ``clouds``
     {id: (n, 3) points} in the output frame, ``point_labels`` (N,) index into ``ids`` per input point (-1: in no
-    object), the table ``plane`` in the output frame, ``up`` (unit, output frame) and the seconds spent in each
-    stage."""
+    object), the table ``plane`` in the output frame, ``up`` (unit, output frame), the seconds spent in each
+    stage, and the share of the frame's points segmented (less than 1 when only a part was: ``perceive_in_part``)."""
 
     scene: Scene
     clouds: dict[str, np.ndarray]
@@ -88,6 +88,7 @@ class Perception:
     plane: Plane
     up: np.ndarray
     timings: dict[str, float]
+    segmented_share: float = 1.0
 
 
 def scene_graph(result: Perception) -> tuple[set[tuple[str, str]], dict[str, str]]:
@@ -123,6 +124,60 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     plane = camera_plane if pose is None else camera_plane.transformed(pose)
     up = np.asarray(plane.normal) if up is None else up
     return scene_of_groups(points, point_group, labels, label_names, plane, up, name, params, timings, start, pose)
+
+
+def perceive_in_part(points: np.ndarray, previous: Perception, changed: np.ndarray, near: np.ndarray | None = None,
+                     colors: np.ndarray | None = None, camera_pose=None, labels: np.ndarray | None = None,
+                     label_names: Mapping[int, str] | None = None, name: str = "scene",
+                     params: PerceptionParams = PerceptionParams(), margin: float = 0.1,
+                     max_share: float = 0.5) -> Perception | None:
+    """The Perception of ``points`` (N, 3, camera frame) segmented anew only where they changed since ``previous``
+    (the Perception of the same camera's frame of the same size and pose): the objects of ``previous`` with a point
+    in ``near`` ((N,) bool, default ``changed``), the ``changed`` points ((N,) bool) and the table's and unassigned
+    points within ``margin`` (m, camera frame, box-wise) of them; every other object keeps its points, and the
+    table plane and ``up`` are kept. Touching and support are found afresh over all objects. None when that part
+    holds more than ``max_share`` of the finite points or has no table in it (then segment the whole frame)."""
+    start = time.perf_counter()
+    timings: dict[str, float] = {}
+    pose = check_pose(camera_pose)
+    points = point_array(points, "perceive")
+    before = previous.point_labels
+    if len(before) != len(points) or len(changed) != len(points):
+        raise CloudError(f"perceive in part: {len(points)} points, {len(before)} labelled before and {len(changed)} "
+                         "change flags: one frame size is needed")
+    near = changed if near is None else near
+    renewed = np.setdiff1d(np.unique(before[near]), [-1, 0])
+    part = changed | np.isin(before, renewed)
+    finite = finite_rows(points)
+    if not (part & finite).any():
+        return None
+    low, high = box_corners(points[part & finite])
+    part |= finite & (before <= 0) & in_box(points, low - margin, high + margin)
+    if (part & finite).sum() > max_share * finite.sum():
+        return None
+    camera_plane = previous.plane if pose is None else previous.plane.transformed(np.linalg.inv(pose))
+    # The frame's extreme points too (keeping their labels from before): the voxel and seed grids are anchored at
+    # the cloud's bounding box (PCL's octree corner), so the part is voxelised on the whole frame's grid.
+    anchored = part.copy()
+    indices = np.flatnonzero(finite)
+    for axis in range(3):
+        anchored[indices[np.argmin(points[indices, axis])]] = anchored[indices[np.argmax(points[indices, axis])]] = True
+    try:
+        segment, _ = _segment(np.where(anchored[:, None], points, np.nan), colors, params, timings,
+                              plane=camera_plane)
+    except CloudError:
+        return None
+    merged = np.where(part, segment, -1)
+    top = int(segment.max(initial=0)) + 1
+    kept = ~part & (before > 0)
+    merged[kept] = top + before[kept]  # the kept objects, numbered after the part's segments
+    merged[~part & (before == 0)] = 0
+    group_start = time.perf_counter()
+    timings["part"] = group_start - start - sum(timings.values())  # choosing the part, merging the labels
+    point_group = object_groups(points, merged, params.min_object_points)
+    result = scene_of_groups(points, point_group, labels, label_names, previous.plane, previous.up, name, params,
+                             timings, group_start, pose)
+    return replace(result, segmented_share=float((part & finite).sum() / finite.sum()))
 
 
 def scene_of_groups(points: np.ndarray, point_group: np.ndarray, labels: np.ndarray | None,
@@ -161,10 +216,10 @@ def scene_of_groups(points: np.ndarray, point_group: np.ndarray, labels: np.ndar
 
 
 def _segment(points: np.ndarray, colors: np.ndarray | None, params: PerceptionParams,
-             timings: dict[str, float]) -> tuple[np.ndarray, Plane]:
-    """Supervoxels, LCCP, the table plane and the table split of ``points`` (camera frame): the object of each point
-    (0 the table, 1, 2 ... the objects, -1 none) and the table plane in the camera frame; each stage's seconds go
-    into ``timings``."""
+             timings: dict[str, float], plane: Plane | None = None) -> tuple[np.ndarray, Plane]:
+    """Supervoxels, LCCP, the table plane (``plane`` when given: camera frame) and the table split of ``points``
+    (camera frame): the object of each point (0 the table, 1, 2 ... the objects, -1 none) and the table plane in
+    the camera frame; each stage's seconds go into ``timings``."""
     sv_params = params.supervoxels
     start = time.perf_counter()
     sv = supervoxels(points, colors, sv_params)
@@ -176,7 +231,7 @@ def _segment(points: np.ndarray, colors: np.ndarray | None, params: PerceptionPa
     timings["lccp"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    camera_plane = table_plane(sv, params)
+    camera_plane = table_plane(sv, params) if plane is None else plane
     timings["plane"] = time.perf_counter() - start
 
     start = time.perf_counter()

@@ -13,6 +13,7 @@ import pytest
 
 from conftest import ROOT
 from geometry.perception.fusion import View
+from geometry.perception.pipeline import perceive, perceive_in_part
 from geometry.perception.stream import perceive_stream
 from geometry.synthetic.raycast import Box, Camera, Sphere, look_at, render, write_depth_image
 from reasoner.errors import CloudError
@@ -56,6 +57,38 @@ def test_a_frame_whose_depth_changed_is_segmented_but_reported_only_if_its_graph
     assert [u.index for u in updates] == [0, 3]  # the ball rolled in frame 1: segmented, the same graph
     assert updates[1].segmented == 3  # frames 0, 1 and 3; frame 2 reused frame 1's
     assert _graph(updates[1].perception.scene) == ON_BOX_GRAPH
+
+
+CRATE = Box("crate", (-0.3, 0.15, 0.05), (0.1, 0.1, 0.1))  # far from the box and the ball: it stays as it was
+
+
+def test_a_frame_changed_in_part_is_segmented_there_and_the_other_objects_keep_their_points():
+    """The ball put on the box: only the box, the ball and the table around them are segmented anew; the crate
+    keeps its pixels from the first frame, and the graph is the one of segmenting the whole frame."""
+    shots = [_frame((*APART, CRATE), 1), _frame((*APART, CRATE), 2), _frame((*ON_BOX, CRATE), 3)]
+    views = [_view(shot, f"f{i}") for i, shot in enumerate(shots)]
+    updates = list(perceive_stream(views))
+    assert [(u.index, u.segmented, u.in_part) for u in updates] == [(0, 1, 0), (2, 2, 1)]
+    first, last = updates[0].perception, updates[1].perception
+    whole = perceive(views[2].points, None, views[2].pose, views[2].labels, views[2].label_names)
+    assert _graph(last.scene) == _graph(whole.scene) == (ON_BOX_GRAPH[0] | {("crate", "table")},
+                                                         {**ON_BOX_GRAPH[1], "crate": "table"})
+    crate = [np.flatnonzero(p.point_labels == p.ids.index("crate")) for p in (first, last)]
+    assert np.array_equal(*crate) and len(crate[0]) > 1000
+    assert 0.05 < last.segmented_share < 0.5 and first.segmented_share == 1.0
+
+
+def test_a_change_too_large_or_without_image_shape_is_segmented_whole():
+    shots = [_frame((*APART, CRATE), 1), _frame((*ON_BOX, CRATE), 3)]
+    views = [_view(shot, f"f{i}") for i, shot in enumerate(shots)]
+    clouds = [View(view.points, view.pose, labels=view.labels, label_names=view.label_names, name=view.name)
+              for view in views]  # no image shape: no pixels' neighbours to find the changed part by
+    updates = list(perceive_stream(clouds))
+    assert [(u.segmented, u.in_part) for u in updates] == [(1, 0), (2, 0)]
+    assert _graph(updates[1].perception.scene)[1] == {**ON_BOX_GRAPH[1], "crate": "table"}
+    first = updates[0].perception
+    changed = np.abs(np.nan_to_num(views[1].points[:, 2] - views[0].points[:, 2])) > 0.01
+    assert perceive_in_part(views[1].points, first, changed, camera_pose=views[1].pose, max_share=0.01) is None
 
 
 def test_a_moved_camera_is_segmented_anew():
