@@ -53,6 +53,9 @@ def register(subparsers) -> None:
     parser.add_argument("--depth-scale", type=float, default=1000.0, help="depth units per metre (default 1000)")
     parser.add_argument("--sanity", choices=("on", "off"), default="on",
                         help="LCCP's sanity criterion (default on; PCL's class default is off)")
+    parser.add_argument("--colour-split", choices=("on", "off"), default="on",
+                        help="tell touching objects apart by their colours after the geometry, when the frame has "
+                             "colours (default on; off for objects of several colours)")
     parser.add_argument("--min-segment-size", type=int, default=2,
                         help="merge segments of at most this many supervoxels into a neighbour, in LCCP and "
                              "again after the table split (default 2)")
@@ -81,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
 
     params = PerceptionParams(lccp=LCCPParams(use_sanity_criterion=args.sanity == "on",
                                               min_segment_size=args.min_segment_size),
-                              table=TabletopParams(min_segment_size=args.min_segment_size))
+                              table=TabletopParams(min_segment_size=args.min_segment_size),
+                              **({} if args.colour_split == "on" else {"colour": None}))
     if args.watch is not None or args.idle is not None:
         return watch(args, params)
     if not args.input:

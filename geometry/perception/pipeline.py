@@ -1,10 +1,11 @@
 """Perception: from one RGB-D frame or point cloud to a scene in the reasoner's JSON format, with each object's points.
 
-Steps 1 to 3 of the paper's Fig. 5: supervoxels and LCCP segmentation (``geometry.perception.supervoxels``, ``geometry.perception.lccp``)
-in the camera frame, the dominant plane by RANSAC (``geometry.perception.table_plane``), then the step after LCCP that splits the
-table from the objects, splits objects LCCP joined through a weak link and gives the objects' feet (the strips
-along their base) back to them (``geometry.perception.tabletop``, ``geometry.perception.weak_links``), then touching and support
-(``geometry.perception.contacts``).
+Steps 1 to 3 of the paper's Fig. 5: supervoxels and LCCP segmentation (``geometry.perception.supervoxels``,
+``geometry.perception.lccp``) in the camera frame, the dominant plane by RANSAC (``geometry.perception.table_plane``),
+then the step after LCCP that splits the table from the objects, splits objects LCCP joined through a weak link and
+gives the objects' feet (the strips along their base) back to them (``geometry.perception.tabletop``,
+``geometry.perception.weak_links``), then, when the frame has colours, the objects told apart by colour
+(``geometry.perception.colours``), then touching and support (``geometry.perception.contacts``).
 
 Frames: segmentation runs in the camera frame (camera at the origin, open3d's axes: x right, y down, z forward).
 Without a camera pose everything, the output clouds included, is in the camera frame. With a camera pose (4 x 4,
@@ -31,6 +32,7 @@ import numpy as np
 
 from geometry.arrays import box_corners, finite_rows, in_box, point_array, unit_vector
 from geometry.io.frames import Observation, check_pose, read_label_source, read_observation
+from geometry.perception.colours import ColourParams, split_by_colour
 from geometry.perception.contacts import DEFAULT_SENSOR_NOISE, DEFAULT_TABLE_DISTANCE, contacts, default_touch_distance
 from geometry.perception.lccp import LCCPParams, convex_connections, lccp
 from geometry.perception.naming import object_names
@@ -52,13 +54,16 @@ class PerceptionParams:
     a grazing angle can split off). ``table`` holds the table split and foot merging after LCCP
     (``geometry.perception.tabletop``: ``plane_distance``, also RANSAC's inlier distance, ``table_fraction``, ``table_angle``,
     ``foot_height``, ``foot_quantile``, ``flat_top_fraction``, ``flat_top_size``, ``min_segment_size``),
-    ``weak_links`` the weak-link split (``geometry.perception.weak_links``). ``touch_distance`` None means ``voxel_resolution + 3 * sensor_noise``.
+    ``weak_links`` the weak-link split (``geometry.perception.weak_links``), ``colour`` the split of objects by
+    colour when the frame has colours (``geometry.perception.colours``; None: off). ``touch_distance`` None means
+    ``voxel_resolution + 3 * sensor_noise``.
     """
 
     supervoxels: SupervoxelParams = field(default_factory=SupervoxelParams)
     lccp: LCCPParams = field(default_factory=lambda: LCCPParams(use_sanity_criterion=True, min_segment_size=2))
     table: TabletopParams = field(default_factory=TabletopParams)
     weak_links: WeakLinkParams = field(default_factory=WeakLinkParams)
+    colour: ColourParams | None = field(default_factory=ColourParams)
     plane_iterations: int = DEFAULT_ITERATIONS
     min_object_points: int = 50
     sensor_noise: float = DEFAULT_SENSOR_NOISE
@@ -120,7 +125,8 @@ def perceive(points: np.ndarray, colors: np.ndarray | None = None, camera_pose=N
     segment, camera_plane = _segment(points, colors, params, timings)
 
     start = time.perf_counter()
-    point_group = object_groups(points, segment, params.min_object_points)
+    point_group = _by_colour(points, colors, object_groups(points, segment, params.min_object_points),
+                             camera_plane, params)
     plane = camera_plane if pose is None else camera_plane.transformed(pose)
     up = np.asarray(plane.normal) if up is None else up
     return scene_of_groups(points, point_group, labels, label_names, plane, up, name, params, timings, start, pose)
@@ -174,7 +180,8 @@ def perceive_in_part(points: np.ndarray, previous: Perception, changed: np.ndarr
     merged[~part & (before == 0)] = 0
     group_start = time.perf_counter()
     timings["part"] = group_start - start - sum(timings.values())  # choosing the part, merging the labels
-    point_group = object_groups(points, merged, params.min_object_points)
+    point_group = _by_colour(points, colors, object_groups(points, merged, params.min_object_points), camera_plane,
+                             params)
     result = scene_of_groups(points, point_group, labels, label_names, previous.plane, previous.up, name, params,
                              timings, group_start, pose)
     return replace(result, segmented_share=float((part & finite).sum() / finite.sum()))
@@ -255,6 +262,16 @@ def object_groups(points: np.ndarray, segment: np.ndarray, min_points: int) -> n
     group_of_segment[1] = 0
     group_of_segment[np.asarray(objects, dtype=int) + 1] = np.arange(1, len(objects) + 1)
     return group_of_segment[segment + 1]
+
+
+def _by_colour(points: np.ndarray, colors: np.ndarray | None, point_group: np.ndarray, camera_plane: Plane,
+               params: PerceptionParams) -> np.ndarray:
+    """``point_group`` with its objects split by colour (``geometry.perception.colours``) and numbered again, when
+    the frame has colours and the split is on; the points and ``camera_plane`` in the camera frame."""
+    if colors is None or params.colour is None:
+        return point_group
+    split = split_by_colour(points, colors, point_group, camera_plane, params.colour)
+    return object_groups(points, split, params.min_object_points)
 
 
 def table_plane(sv, params: PerceptionParams) -> Plane:

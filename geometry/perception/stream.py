@@ -7,9 +7,10 @@ Kinect-class camera at 1 m) or it gained or lost its measurement. A frame with a
 pixels changed (noise, a flicker along an edge) reuses the last segmented frame's Perception, clouds and point
 labels included. Otherwise, in a depth image (a View with its ``shape``) of the same camera pose, the changed
 pixels less the specks (a morphological opening, 3 x 3: depth noise flickers single pixels along edges) are where
-the scene changed (specks only: the frame reuses the segmentation too): the objects within ``near_pixels`` of them, those pixels and the table around them
-(``part_margin``) are segmented anew and the other objects keep their points
-(``geometry.perception.pipeline.perceive_in_part``), unless that part is more than ``part_share`` of the frame.
+the scene changed (specks only: the frame reuses the segmentation too): the objects within ``near_pixels`` of
+them, those pixels and the table around them (``part_margin``) are segmented anew and the other objects keep their
+points (``geometry.perception.pipeline.perceive_in_part``), unless that part is more than ``part_share`` of the
+frame.
 Any other frame, and one whose camera pose differs, is segmented whole. Frames are compared with the last segmented
 frame, not the last frame, so that a slow drift is seen. The scene graph is the object ids, touching and support
 (``geometry.perception.pipeline.scene_graph``). Frames must be of one size (one camera); each error names the frame.

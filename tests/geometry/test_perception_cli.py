@@ -269,3 +269,26 @@ def test_observed_without_a_store_is_refused_before_any_work(tmp_path):
     args = _parse(["perceive", str(tmp_path / "missing.png"), "--observed", "2026-05-01T12:00:00Z"])
     with pytest.raises(StoreError, match="--observed is for --store"):
         args.run(args)
+
+
+@pytest.mark.parametrize("split, count", [("on", 2), ("off", 1)])
+def test_colour_split_tells_two_boxes_pressed_together_apart_only_when_on(tmp_path, capsys, split, count):
+    """Two boxes of one height front to front are one LCCP segment; their colours (the --color image) part them."""
+    import dataclasses
+
+    from geometry.synthetic.raycast import Box
+
+    shot = render([Box("red", (-0.05, 0.0, 0.05), (0.1, 0.1, 0.1)), Box("green", (0.05, 0.0, 0.05), (0.1, 0.1, 0.1))],
+                  noise=0.002, seed=3)
+    colours = np.zeros((*shot.depth.shape, 3), dtype=np.uint8)
+    for name, rgb in (("table", (150, 110, 70)), ("red", (200, 40, 40)), ("green", (40, 180, 60))):
+        colours[shot.labels == list(shot.names).index(name)] = rgb
+    write_depth_image(dataclasses.replace(shot, colors=colours), tmp_path / "depth.png", tmp_path / "camera.json",
+                      tmp_path / "colour.png")
+    np.save(tmp_path / "pose.npy", shot.camera.pose)
+    args = _parse(["perceive", str(tmp_path / "depth.png"), "--intrinsics", str(tmp_path / "camera.json"),
+                   "--camera-pose", str(tmp_path / "pose.npy"), "--color", str(tmp_path / "colour.png"),
+                   "--colour-split", split, "--out", str(tmp_path / "scene.json")])
+    assert args.run(args) == 0
+    ids = {entry["id"] for entry in json.loads((tmp_path / "scene.json").read_text())["objects"]}
+    assert len(ids - {"table"}) == count

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from geometry.perception.pipeline import PerceptionParams, perceive
 from sim.perception_truth import (GOOD_IOU, graph_failures, object_ious, part_failures, score_frame, score_views,
                                   view_around, voxel_keys)
 
@@ -109,3 +110,19 @@ def test_two_views_join_the_pieces_of_an_object_one_view_splits_in_a_seeded_layo
     assert views[1].perceived_support["cylinder_1_2"] == "cylinder_1"
     assert "cylinder_1_2" not in views[0].perceived_support
     assert "cylinder_1_2" not in fusion.ids and fused.perceived_support["cylinder_1"] == "tray_1"
+
+
+def test_colour_tells_apart_a_box_and_a_cylinder_that_lccp_joins_in_a_seeded_layout(bench):
+    # Layout 0 from its first robot-like view: cylinder_1 stands against box_1, and LCCP joins them in one segment
+    # (named box_1 by its majority: cylinder_1 is lost); their colours differ, and the colour step
+    # (geometry/perception/colours.py) gives each its own object.
+    _, truth, shots = bench.frames(0, 1)
+    view = bench.view_of(shots[0])
+    scores = {}
+    for name, params in (("geometry only", PerceptionParams(colour=None)), ("with colour", PerceptionParams())):
+        perception = perceive(view.points, view.colors, view.pose, view.labels, view.label_names, params=params)
+        scores[name] = score_frame(name, truth, shots[0], perception)
+    assert scores["geometry only"].iou["cylinder_1"] < 0.8
+    assert ("box_1", "cylinder_1") not in scores["geometry only"].perceived_touching
+    assert scores["with colour"].iou["box_1"] >= 0.8 and scores["with colour"].iou["cylinder_1"] >= 0.8
+    assert ("box_1", "cylinder_1") in scores["with colour"].perceived_touching
