@@ -6,11 +6,13 @@ Each object's points (those bright enough to have a colour: r + g + b above ``da
 chromaticity (r, g) / (r + g + b), which a face's shading scales away, and split in two along the chromaticity's
 main axis where the two sides' variance between them is largest (Otsu's threshold on that axis). The split stands
 when the two sides' means differ by at least ``min_difference`` and by ``fisher`` times their variances (Fisher's
-ratio); the smaller side then goes to the neighbouring object (one with a point within ``adjacent`` of it) whose
-median colour is its own (the strip of a neighbour), to the table when it has the table's colour and lies within
-``table_height`` of the plane (a strip of the table), or else becomes an object of its own (two objects LCCP
-joined). Every object is split at most once; an object of several colours is split too (a limitation: a mug with a
-coloured band), which ``PerceptionParams(colour=None)`` turns off.
+ratio). The smaller side is then placed: with the neighbouring object (one with a point within ``adjacent`` of it)
+whose median colour is its own (the strip of a neighbour); failing that, if it is of two colours itself, it is split
+again and each part placed (at most ``PIECE_SPLITS`` times); failing that, with the table when it has the table's
+colour and lies within ``table_height`` of the plane (a strip of the table); failing that, as an object of its own
+(two objects LCCP joined). Its points more than ``stray`` from its median colour stay where they were. An object
+of several colours is split too (a limitation: a mug with a coloured band), which ``PerceptionParams(colour=None)``
+turns off.
 
 Written here: it is a few numpy reductions per object (no library splits a segment by colour this way).
 """
