@@ -24,9 +24,10 @@ All clouds, the table plane and ``up`` (the unit vector against gravity) are in 
 - The support of an object X is what lies below its lowest point (previous item) if X touches it; failing that,
   the table, if X touches it; failing that, the touching object Y directly below X: Y's centroid is lower along
   gravity and X's centroid, projected along gravity, falls inside the convex hull of Y's projected points (of
-  several, the one whose top is highest); failing that, none. (The centroid rule alone took a spoon holder to stand
-  on the spoon lying against its foot, whose footprint, with a few of the holder's points, held the holder's
-  centroid.)
+  several, the one whose top is highest); failing that (nothing floats), what lies below X's lowest point though
+  farther than ``table_distance`` below it (a base hidden behind an object in front), or else the table, and X
+  touches it; with no table, none. (The centroid rule alone took a spoon holder to stand on the spoon lying against
+  its foot, whose footprint, with a few of the holder's points, held the holder's centroid.)
 """
 
 from __future__ import annotations
@@ -100,6 +101,7 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
     if plane is not None:
         elevation = {name: _along_gravity(clouds[name], plane, up) for name in objects}
     over_something: set[str] = set()
+    below_of: dict[str, str] = {}
     resting_on: dict[str, str] = {}
     for name in objects:
         below = _below(name, objects, flat, heights, elevation, touch, 3.0 * sensor_noise, raised, footprints)
@@ -107,6 +109,7 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
             continue
         over_something.add(name)
         other, top = below
+        below_of[name] = other
         if heights[name].min() - top <= table_distance:
             touching.add(tuple(sorted((name, other))))
         if tuple(sorted((name, other))) in touching:
@@ -134,6 +137,10 @@ def contacts(clouds: Mapping[str, np.ndarray], up: np.ndarray, table: str | None
                 below.append((heights[other].max(), other))
         if below:
             support[name] = max(below)[1]
+    for name in objects:  # nothing floats: what found no support rests on what lies below it, else on the table
+        if name not in support and (name in below_of or table is not None):
+            support[name] = below_of.get(name, table)
+            touching.add(tuple(sorted((name, support[name]))))
     return Contacts(tuple(sorted(touching)), support)
 
 

@@ -40,8 +40,9 @@ def test_a_sphere_seen_from_above_touches_the_table_through_the_plane_test():
     result = contacts(clouds, UP, table="table", plane=TABLE)
     assert result.touching == (("ball", "table"),)
     assert result.support == {"ball": "table"}
-    lifted = {"ball": visible + [0, 0, 0.05], "table": clouds["table"]}
-    assert contacts(lifted, UP, table="table", plane=TABLE).support == {}
+    lifted = {"ball": visible + [0, 0, 0.05], "table": clouds["table"]}  # its lowest visible point 7 cm up
+    assert contacts(lifted, UP, table="table", plane=TABLE).support == {"ball": "table"}  # nothing floats
+    assert contacts({"ball": lifted["ball"]}, UP).support == {}  # alone, with no table: nothing to rest on
 
 
 def test_support_is_the_touching_object_below_and_side_by_side_is_not_support():
