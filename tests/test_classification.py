@@ -253,3 +253,14 @@ def test_no_java_runtime_is_a_one_line_error(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert done.stdout.startswith("deciding object knowledge needs Java (HermiT), and no Java runtime was found")
     assert done.stdout.count("\n") == 1
+
+
+def test_classifications_in_several_threads_give_the_answers_of_one(kb):
+    """HermiT's JVM is shared by the process: scenes classified at once from four threads get the answers each gets
+    alone (deterministic from one thread or many)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    layer, scenes = _consistent_random_scenes(kb, 3)
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda case: classify(layer, *case[:4]), scenes * 2))
+    assert together == [case[4] for case in scenes * 2]
