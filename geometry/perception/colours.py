@@ -74,12 +74,13 @@ def split_by_colour(points: np.ndarray, colors: np.ndarray, point_group: np.ndar
     table = table[total[table] > params.dark]
     table_colour = np.median(chroma[table], axis=0) if len(table) else None
     new_groups = iter(range(count + 1, len(points) + count + 2))
+    known: dict[int, tuple] = {}  # group -> (median colour, low corner, high corner), until its points change
 
     def place(piece: np.ndarray, group: int, splits: int) -> None:
         """Give ``piece`` (split off ``group``) to the neighbour of its colour; failing that, split it again
         when it is of two colours itself; failing that, to the table or to an object of its own."""
         colour = np.median(chroma[piece], axis=0)
-        target = _neighbour_of_colour(points, chroma, members, piece, colour, group, params)
+        target = _neighbour_of_colour(points, chroma, members, known, piece, colour, group, params)
         if target is None and splits:
             again = _two_colours(chroma, piece, total[piece] > params.dark, params)
             if again is not None:
@@ -93,8 +94,10 @@ def split_by_colour(points: np.ndarray, colors: np.ndarray, point_group: np.ndar
         piece = piece[np.linalg.norm(chroma[piece] - colour, axis=1) < params.stray]  # strays stay
         result[piece] = target
         members[group] = members[group][result[members[group]] == group]
+        known.pop(group, None)
         if target:
             members[target] = np.concatenate([members.get(target, piece[:0]), piece])
+            known.pop(target, None)
 
     for group in range(1, count + 1):
         sides = _two_colours(chroma, members[group], total[members[group]] > params.dark, params)
@@ -134,11 +137,11 @@ def _two_colours(chroma: np.ndarray, members: np.ndarray, bright: np.ndarray,
     return members[~side], members[side]
 
 
-def _neighbour_of_colour(points: np.ndarray, chroma: np.ndarray, members: dict, piece: np.ndarray,
+def _neighbour_of_colour(points: np.ndarray, chroma: np.ndarray, members: dict, known: dict, piece: np.ndarray,
                          colour: np.ndarray, own: int, params: ColourParams) -> int | None:
     """The object (not ``own``; ``members``: the points of each, the table not among them) with a point within
     ``adjacent`` of ``piece`` whose median colour is nearest ``colour``, if nearer than half ``min_difference``;
-    None otherwise."""
+    None otherwise. ``known`` keeps each object's median colour and box corners between calls."""
     low, high = box_corners(points[piece])
     low, high = low - params.adjacent, high + params.adjacent
     tree = None
@@ -146,7 +149,12 @@ def _neighbour_of_colour(points: np.ndarray, chroma: np.ndarray, members: dict, 
     for group, inside in sorted(members.items()):
         if group == own or not len(inside):
             continue
-        distance = float(np.linalg.norm(np.median(chroma[inside], axis=0) - colour))
+        if group not in known:
+            known[group] = (np.median(chroma[inside], axis=0), *box_corners(points[inside]))
+        median, group_low, group_high = known[group]
+        if np.any(group_low > high) or np.any(group_high < low):
+            continue  # too far to touch the piece
+        distance = float(np.linalg.norm(median - colour))
         if distance >= best_distance:
             continue
         near = points[inside[in_box(points[inside], low, high)]]
