@@ -6,8 +6,9 @@ The scene's objects fall into parts, the objects its facts join (lid covers pot)
 nominals (no ``owl:oneOf``, ``owl:hasValue`` or ``owl:hasKey``), so the models of the parts combine into a model of
 the whole, and what is entailed about an object follows from its part alone. Parts of the same shape (the same
 categories and facts up to renaming, reasoner/shapes.py) have the same answers, and so have the objects that a
-symmetry of a part exchanges. HermiT is asked once per shape, in one world holding each shape once (twice for a
-shape that two parts have), through reasoner/hermit.py. Across two parts, ``x R y`` never holds (no fact links
+symmetry of a part exchanges. HermiT (reasoner/hermit.py) is asked in one world per shape (its representative
+alone: its consistency, its categories, ``x R y`` within it) and one per pair of shapes (the two side by side, a
+shape beside a copy of itself: ``x R y`` across parts). Across two parts, ``x R y`` never holds (no fact links
 them) and fails exactly when asserting it makes the two parts inconsistent; a part whose object cannot have R to
 an object nothing is stated about fails it towards every other part, which saves most such tests. A module with
 nominals or keys is classified as one part.
@@ -39,13 +40,15 @@ def classify(layer, scene, types: dict, facts: list, probes: list) -> dict:
     ``types`` maps objects to category IRIs, ``facts`` are (subject, negated, relation IRI, some, target)."""
     graph = fact_graph([*scene.ids, ANY_OBJECT], scene.hand, types, facts)
     parts, shapes, part_of, shape_of = shaped_parts(layer.module, graph)
-    worlds = _Worlds(layer, shapes)
-    for shape in range(len(shapes)):
-        with worlds.open(shape) as hermit:
-            if not hermit.consistent():
-                raise SceneError(f"scene {scene.name!r}: the object knowledge contradicts itself or the ontology "
-                                 f"(HermiT finds it inconsistent): {_conflict(layer, scene.hand, types, facts, parts)}")
-    return _answers(worlds, scene, probes, part_of, shape_of)
+    try:
+        return _answers(_Worlds(layer, shapes), scene, probes, part_of, shape_of)
+    except _Inconsistent:
+        raise SceneError(f"scene {scene.name!r}: the object knowledge contradicts itself or the ontology (HermiT "
+                         f"finds it inconsistent): {_conflict(layer, scene.hand, types, facts, parts)}") from None
+
+
+class _Inconsistent(Exception):
+    """A shape's representative has no model (the scene's knowledge is inconsistent)."""
 
 
 def independent_parts(module: str, graph: nx.DiGraph) -> list[list[str]]:
@@ -156,9 +159,11 @@ def _answers(worlds: _Worlds, scene, probes: list, part_of: dict, shape_of: dict
     for key in set(asked.values()):
         if key[0] == "alone":
             alone.setdefault(key[1], set()).add(key)
-    for shape in sorted(alone):
+    for shape in range(len(worlds.representatives)):  # every shape checked, whatever is asked of it
         with worlds.open(shape) as hermit:
-            for key in sorted(alone[shape]):
+            if not hermit.consistent():
+                raise _Inconsistent
+            for key in sorted(alone.get(shape, ())):
                 answers[key] = _outcome(hermit, worlds, shape, key[2])
     across = sorted({key for key in asked.values() if key[0] == "across"})
     # What fails towards (from) an object nothing is stated about fails towards (from) every object of another part.
@@ -168,7 +173,7 @@ def _answers(worlds: _Worlds, scene, probes: list, part_of: dict, shape_of: dict
         _, relation, subject, target = key
         if FAILS in (answers[("across", relation, subject, plain)], answers[("across", relation, plain, target)]):
             answers[key] = FAILS
-    _ask_across(worlds, {key for key in across if key not in answers}, answers)
+    _ask_across(worlds, set(across), answers)
     found = {}
     for obj in scene.ids:
         found[obj] = [[probe, answers[asked[obj, index]]] for index, probe in enumerate(probes)
@@ -200,12 +205,12 @@ def _ask_across(worlds: _Worlds, keys: set, answers: dict) -> None:
             pairs.setdefault(tuple(sorted((key[2][0], key[3][0]))), []).append(key)
     for pair, asked in sorted(pairs.items()):
         with worlds.open(*pair) as hermit:
-            for _, relation, (subject_shape, subject), (target_shape, target) in asked:
+            for key in asked:
+                _, relation, (subject_shape, subject), (target_shape, target) = key
                 copy = 1 if subject_shape == target_shape else 0
                 negative = ("relation", worlds.individual(subject_shape, 0, subject), relation,
                             worlds.individual(target_shape, copy, target), True)
-                answers["across", relation, (subject_shape, subject), (target_shape, target)] = \
-                    FAILS if hermit.entails(negative) else None
+                answers[key] = FAILS if hermit.entails(negative) else None
 
 
 def _conflict(layer, hand: str, types: dict, facts: list, parts: list) -> str:

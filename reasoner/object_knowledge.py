@@ -7,7 +7,8 @@ module HermiT reasons with) is read once per knowledge base; a scene's knowledge
 names and relations checked, labels taken as categories when asked); and the classification
 (reasoner/classification.py: HermiT asked, for each object, each requirement the preconditions can ask of it, once
 per shape of the scene's knowledge) is kept on disk by the SHA-256 of the module and of the scene's knowledge, so
-that an analysis whose knowledge did not change starts no Java. Touching does not enter the classification (docs/knowledge.md, "Only knowledge").
+that an analysis whose knowledge did not change starts no Java. Touching does not enter the classification
+(docs/knowledge.md, "Only knowledge").
 """
 
 from __future__ import annotations
