@@ -77,6 +77,7 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the perception pipeline on ``args.input`` and write or print the scene; return the exit code."""
+    from geometry.perception.colours import ColourParams
     from geometry.perception.lccp import LCCPParams
     from geometry.perception.pipeline import PerceptionParams, perceive_file
     from geometry.perception.plot import plot_scene
@@ -85,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     params = PerceptionParams(lccp=LCCPParams(use_sanity_criterion=args.sanity == "on",
                                               min_segment_size=args.min_segment_size),
                               table=TabletopParams(min_segment_size=args.min_segment_size),
-                              **({} if args.colour_split == "on" else {"colour": None}))
+                              colour=ColourParams() if args.colour_split == "on" else None)
     if args.watch is not None or args.idle is not None:
         return watch(args, params)
     if not args.input:

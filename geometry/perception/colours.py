@@ -49,10 +49,11 @@ class ColourParams:
 
 
 def split_by_colour(points: np.ndarray, colors: np.ndarray, point_group: np.ndarray, plane: Plane,
-                    params: ColourParams = ColourParams()) -> np.ndarray:
+                    params: ColourParams = ColourParams(), only: np.ndarray | None = None) -> np.ndarray:
     """(N,) the groups of ``point_group`` (0 the table, 1, 2, ... the objects, -1 none) with each object split by
-    colour where its colours say it is two (module docstring); new objects are numbered after the others.
-    ``points`` (N, 3) and ``plane`` are in one frame, ``colors`` (N, 3) 0-255."""
+    colour where its colours say it is two (module docstring), or only the objects ``only`` (group numbers; None:
+    all); new objects are numbered after the others. ``points`` (N, 3) and ``plane`` are in one frame, ``colors``
+    (N, 3) 0-255."""
     result = point_group.copy()
     count = int(point_group.max(initial=0))
     if count == 0:
@@ -99,7 +100,7 @@ def split_by_colour(points: np.ndarray, colors: np.ndarray, point_group: np.ndar
             members[target] = np.concatenate([members.get(target, piece[:0]), piece])
             known.pop(target, None)
 
-    for group in range(1, count + 1):
+    for group in range(1, count + 1) if only is None else sorted(int(g) for g in only if 0 < g <= count):
         sides = _two_colours(chroma, members[group], total[members[group]] > params.dark, params)
         if sides is not None:
             place(min(sides, key=len), group, PIECE_SPLITS)

@@ -141,7 +141,8 @@ def perceive_in_part(points: np.ndarray, previous: Perception, changed: np.ndarr
     (the Perception of the same camera's frame of the same size and pose): the objects of ``previous`` with a point
     in ``near`` ((N,) bool, default ``changed``), the ``changed`` points ((N,) bool) and the table's and unassigned
     points within ``margin`` (m, camera frame, box-wise) of them; every other object keeps its points, and the
-    table plane and ``up`` are kept. Touching and support are found afresh over all objects. None when that part
+    table plane and ``up`` are kept; only the part's objects are split by colour. Touching and support are found
+    afresh over all objects. None when that part
     holds more than ``max_share`` of the finite points or has no table in it (then segment the whole frame)."""
     start = time.perf_counter()
     timings: dict[str, float] = {}
@@ -180,8 +181,8 @@ def perceive_in_part(points: np.ndarray, previous: Perception, changed: np.ndarr
     merged[~part & (before == 0)] = 0
     group_start = time.perf_counter()
     timings["part"] = group_start - start - sum(timings.values())  # choosing the part, merging the labels
-    point_group = _by_colour(points, colors, object_groups(points, merged, params.min_object_points), camera_plane,
-                             params)
+    point_group = object_groups(points, merged, params.min_object_points)
+    point_group = _by_colour(points, colors, point_group, camera_plane, params, only=np.unique(point_group[part]))
     result = scene_of_groups(points, point_group, labels, label_names, previous.plane, previous.up, name, params,
                              timings, group_start, pose)
     return replace(result, segmented_share=float((part & finite).sum() / finite.sum()))
@@ -265,12 +266,13 @@ def object_groups(points: np.ndarray, segment: np.ndarray, min_points: int) -> n
 
 
 def _by_colour(points: np.ndarray, colors: np.ndarray | None, point_group: np.ndarray, camera_plane: Plane,
-               params: PerceptionParams) -> np.ndarray:
-    """``point_group`` with its objects split by colour (``geometry.perception.colours``) and numbered again, when
-    the frame has colours and the split is on; the points and ``camera_plane`` in the camera frame."""
+               params: PerceptionParams, only: np.ndarray | None = None) -> np.ndarray:
+    """``point_group`` with its objects (or the groups ``only``) split by colour (``geometry.perception.colours``)
+    and numbered again, when the frame has colours and the split is on; the points and ``camera_plane`` in the
+    camera frame."""
     if colors is None or params.colour is None:
         return point_group
-    split = split_by_colour(points, colors, point_group, camera_plane, params.colour)
+    split = split_by_colour(points, colors, point_group, camera_plane, params.colour, only)
     return object_groups(points, split, params.min_object_points)
 
 
